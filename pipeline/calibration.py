@@ -22,7 +22,6 @@ above rest. Otherwise EMG_0 and EMG_Max are written into the subject profile in 
 """
 from __future__ import annotations
 
-import math
 import re
 import tempfile
 from dataclasses import dataclass, field

@@ -344,7 +344,7 @@ def diff(a, b, tolerance):
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
 def replay(recording, graph, maps, speed, set_args, record, frame):
-    from .recording import Recorder, default_path, diff as diff_recordings, load_cached
+    from .recording import Recorder, default_path, load_cached
     from .replay import plan_replay
     from .runtime import Session
     pace = parse_speed(speed)

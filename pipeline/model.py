@@ -12,12 +12,12 @@ direct-feedthrough dependencies, ties broken by declaration order.
 from __future__ import annotations
 
 import heapq
-import math
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 
-from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError, registry
+from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
 from .graphfile import UNRESOLVED, FlatBlock, FlatGraph, load_graph
 
@@ -610,10 +610,8 @@ def _cycles(edges: dict, names: list) -> list[list[str]]:
 
 
 def _cycle_path(edges, component: set, names: list) -> list[str]:
+    """A shortest cycle through the component's first block (breadth-first back to it)."""
     start = min(component, key=names.index)
-    path, seen = [start], {start}
-    # walk inside the component back to the start (a BFS keeps the path short)
-    from collections import deque
     prev = {start: None}
     queue = deque([start])
     while queue:
@@ -628,7 +626,7 @@ def _cycle_path(edges, component: set, names: list) -> list[str]:
             if w in component and w not in prev:
                 prev[w] = v
                 queue.append(w)
-    return path
+    return [start]
 
 
 # ---------------------------------------------------------------------------- nodes

@@ -510,7 +510,7 @@ def load_cached(path) -> Recording:
 
 
 def _read(path: Path) -> Recording:
-    from mcap.records import Attachment, Channel, Message, Metadata, Schema
+    from mcap.records import Attachment, Channel, Message, Metadata
     where = Loc(str(path))
     if not path.is_file():
         raise UserError(f"recording not found: {path}", loc=where)

@@ -1,5 +1,3 @@
-import numpy as np
-
 from pipeline.block import IOBlock, Out, Param, ParamError
 
 

@@ -53,7 +53,7 @@ def test_a_late_input_is_replaced_by_the_policy_counted_flagged_and_the_run_goes
     assert proc.returncode == 0, stderr
     late = int(stdout.split("late frames ")[1].split(",")[0])
     assert late > 0, stdout                           # the frames of the pause came, too late
-    assert f"missing at its deadline" in stderr and policy in stderr
+    assert "missing at its deadline" in stderr and policy in stderr
     saved = np.load(out)
     src, g = saved["src.out"], saved["g.out"]
     assert len(src) == len(g) == 600

@@ -1,6 +1,5 @@
 """emg_synthetic: each ingredient of the synthetic subject against its closed form, and
 determinism from the seed."""
-import math
 
 import numpy as np
 import pytest
