@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from ..frames import FLAG_LAST, FrameError, decode, encode, signal_key
+from ..frames import FLAG_LAST, encode, signal_key
 from ..runtime import Result, RunFailure, ticks
 from . import keys, sessions
 from .config import free_port
@@ -92,31 +92,15 @@ class Collector(Participant):
 
     def _on_frame(self, i, payload, attachment) -> None:
         inp = self.inputs[i]
-        if attachment != inp.attachment:
-            self.reject(f"a frame on {inp.name} {keys.describe_attachment(attachment)}")
-            return
-        try:
-            f = decode(payload, copy=False)
-        except FrameError as exc:
-            self.reject(f"a malformed frame on {inp.name}: {exc}")
-            return
-        if f.width != inp.port.width or f.data.dtype != inp.dtype or f.seq >= len(self.plan.windows):
-            self.reject(f"a frame on {inp.name} that does not fit the signal (width {f.width}, "
-                        f"{f.dtype}, window {f.seq})")
+        f = self.checked_frame(inp, payload, attachment)
+        if f is None:
             return
         if f.seq != inp.last_seq + 1:
-            if f.seq <= inp.last_seq:
-                self.reject(f"a frame on {inp.name} out of order (window {f.seq} after {inp.last_seq})")
-                return
             self.gaps += f.seq - inp.last_seq - 1
             self.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{f.seq - 1} lost")
             if not self.plan.live.live and self.stop_now is None:
                 self.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
                                                   f"{inp.last_seq + 1}…{f.seq - 1})")
-        first, rows = self.plan.window_rows(f.seq, inp.port.ratio)
-        if f.first != first:
-            self.reject(f"a frame on {inp.name} for window {f.seq} starting at sample {f.first}, not {first}")
-            return
         inp.last_seq = f.seq
         self.frames[inp.port.signal].append(f)
         if self.recorder is not None:

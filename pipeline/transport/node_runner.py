@@ -44,8 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..frames import (FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, FrameError, decode,
-                      encode, signal_key)
+from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
 from . import keys
 from .participant import Participant, Refused, Stop
@@ -121,7 +120,6 @@ class NodeRunner(Participant):
         self._missing_note = {}
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
-        self._windows = plan.windows
 
     # ---------------------------------------------------------------------- set-up
     def build(self) -> None:
@@ -323,34 +321,10 @@ class NodeRunner(Participant):
     # ------------------------------------------------------------------- inputs
     def _on_frame(self, i: int, payload: bytes, attachment: bytes | None) -> None:
         inp = self.inputs[i]
-        if attachment != inp.attachment:
-            self.reject(f"a frame on {inp.name} {keys.describe_attachment(attachment)}; "
-                        f"this session's node '{inp.producer}' produces it")
-            return
-        try:
-            f = decode(payload, copy=False)
-        except FrameError as exc:
-            self.reject(f"a malformed frame on {inp.name}: {exc}")
-            return
-        port = inp.port
-        if f.width != port.width or f.data.dtype != inp.dtype or f.rate != inp.rate:
-            self.reject(f"a frame on {inp.name} of width {f.width}, {f.dtype}, {f.rate:g} Hz; the "
-                        f"signal is width {port.width}, {port.dtype}, {inp.rate:g} Hz")
+        f = self.checked_frame(inp, payload, attachment)
+        if f is None:
             return
         seq = f.seq
-        if seq >= len(self._windows):
-            self.reject(f"a frame on {inp.name} for window {seq}; the run has {len(self._windows)}")
-            return
-        if seq <= inp.last_seq:
-            self.reject(f"a frame on {inp.name} out of order (window {seq} after {inp.last_seq})")
-            return
-        k0, full = self._windows[seq]
-        ratio = inp.ratio
-        first, rows = (k0, full) if ratio == 1 else (-(-k0 // ratio), ticks(k0, full, ratio))
-        if f.first != first or not (f.count == rows or (f.flags & FLAG_LAST and f.count < rows)):
-            self.reject(f"a frame on {inp.name} for window {seq} with samples {f.first}…"
-                        f"{f.first + f.count - 1}; that window holds {first}…{first + rows - 1}")
-            return
         if seq > inp.last_seq + 1:
             lost = seq - inp.last_seq - 1
             self.counters.gaps += lost

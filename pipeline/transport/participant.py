@@ -29,6 +29,7 @@ import time
 from dataclasses import dataclass, field
 
 from ..errors import UserError
+from ..frames import FLAG_LAST, FrameError, decode
 from . import keys
 from .config import open_session, zenoh_config
 from .plan import RunPlan
@@ -569,6 +570,39 @@ class Participant:
         self.events.append((round(time.monotonic() - self.started, 4), text))
         if loud or not self.managed:
             self._log(text)
+
+    def checked_frame(self, inp, payload: bytes, attachment: bytes | None):
+        """The frame in a message on input `inp` if it is one this session expects there: from
+        its producer, of its signal's width, dtype and rate, for a window of the run after the
+        last one received, holding that window's samples. Otherwise None, and the message is
+        rejected (counted and logged) — never a crash."""
+        if attachment != inp.attachment:
+            self.reject(f"a frame on {inp.name} {keys.describe_attachment(attachment)}; "
+                        f"this session's node '{inp.producer}' produces it")
+            return None
+        try:
+            f = decode(payload, copy=False)
+        except FrameError as exc:
+            self.reject(f"a malformed frame on {inp.name}: {exc}")
+            return None
+        port = inp.port
+        if f.width != port.width or f.data.dtype != inp.dtype or f.rate != inp.rate:
+            self.reject(f"a frame on {inp.name} of width {f.width}, {f.dtype}, {f.rate:g} Hz; the "
+                        f"signal is width {port.width}, {port.dtype}, {inp.rate:g} Hz")
+            return None
+        windows = self.plan.windows
+        if f.seq >= len(windows):
+            self.reject(f"a frame on {inp.name} for window {f.seq}; the run has {len(windows)}")
+            return None
+        if f.seq <= inp.last_seq:
+            self.reject(f"a frame on {inp.name} out of order (window {f.seq} after {inp.last_seq})")
+            return None
+        first, rows = self.plan.window_rows(f.seq, inp.ratio)
+        if f.first != first or not (f.count == rows or (f.flags & FLAG_LAST and f.count < rows)):
+            self.reject(f"a frame on {inp.name} for window {f.seq} with samples {f.first}…"
+                        f"{f.first + f.count - 1}; that window holds {first}…{first + rows - 1}")
+            return None
+        return f
 
     def reject(self, text: str) -> None:
         """A message that is not what it should be: counted, logged (not every one), ignored."""
