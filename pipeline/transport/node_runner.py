@@ -261,6 +261,8 @@ class NodeRunner(Participant):
                     self._wait_credit(w)
             flags = self._gather(w, k0, n, deadline) if self.inputs else 0
             if self.stop_at is not None:        # it may have arrived while waiting
+                if k0 >= self.stop_at:
+                    return
                 n = min(n, self.stop_at - k0)
             if trace is not None:
                 trace[0][w] = time.monotonic_ns()
@@ -312,6 +314,8 @@ class NodeRunner(Participant):
         def ok():
             if self.stop_now is not None:
                 raise self.stop_now
+            if self.stop_at is not None and self.plan.windows[w][0] >= self.stop_at:
+                return True     # the session ends before window w: no credit will come for it
             self._credit_limit = min((m.progress + self.plan.credit for m in self.credit_from
                                       if not (m.done or m.state == "lost")), default=1 << 62)
             return w < self._credit_limit
@@ -355,7 +359,7 @@ class NodeRunner(Participant):
                 self.wait_until(lambda: self._ready(w, k0), deadline)
                 self.waiting_for = None
                 break
-        m = n if self.stop_at is None else min(n, self.stop_at - k0)
+        m = n if self.stop_at is None else max(0, min(n, self.stop_at - k0))
         flags = 0
         for inp in self.inputs:
             rows = ticks(k0, m, inp.ratio)
@@ -376,7 +380,7 @@ class NodeRunner(Participant):
             raise self.stop_now
         n = self.plan.windows[w][1]
         if self.stop_at is not None:
-            n = min(n, self.stop_at - k0)
+            n = max(0, min(n, self.stop_at - k0))     # past the stop sample nothing is needed
         live = self.plan.live.live
         for inp in self.inputs:
             rows = ticks(k0, n, inp.ratio)

@@ -126,6 +126,7 @@ class Participant:
 
     # ------------------------------------------------------------------ zenoh session
     def open(self) -> None:
+        import zenoh
         conf = zenoh_config(self.mode, self.listen, self.connect, tls=self.tls,
                             connect_timeout=self.connect_timeout)
         self.z = open_session(conf, self.listen, self.connect)
@@ -141,8 +142,16 @@ class Participant:
                 keys.members_key(s, kind), lambda smp: put((ALIVE, str(smp.key_expr), str(smp.kind))),
                 history=True))
         self._sub(keys.control_key(s, "*"), lambda smp: put((CONTROL, str(smp.key_expr), smp.payload.to_bytes())))
-        self._progress_pub = self.z.declare_publisher(keys.service_key(s, self.kind, self.name, "progress"))
-        self._event_pub = self.z.declare_publisher(keys.service_key(s, self.kind, self.name, "event"))
+        # credits, events and control steer the session: like the signals, they are never dropped
+        # (zenoh's default congestion control drops under load, and a lost stop or credit
+        # leaves a member waiting for ever)
+        never_drop = {"congestion_control": zenoh.CongestionControl.BLOCK,
+                      "reliability": zenoh.Reliability.RELIABLE}
+        self._progress_pub = self.z.declare_publisher(keys.service_key(s, self.kind, self.name, "progress"),
+                                                      **never_drop)
+        self._event_pub = self.z.declare_publisher(keys.service_key(s, self.kind, self.name, "event"),
+                                                   **never_drop)
+
         self._keep.append(self.z.declare_queryable(keys.service_key(s, self.kind, self.name, "status"),
                                                    self._on_status_query))
 
@@ -500,7 +509,9 @@ class Participant:
         if self.z is None:
             return
         body = {"hash": self.plan.hash, "by": f"{self.kind}:{self.name}", **fields}
-        self.z.put(keys.control_key(self.session_id, what), json.dumps(body).encode())
+        import zenoh
+        self.z.put(keys.control_key(self.session_id, what), json.dumps(body).encode(),
+                   congestion_control=zenoh.CongestionControl.BLOCK)     # a stop is never dropped
 
     def stop_session(self, sample: int | None, reason: str, message: str = "") -> None:
         """Tell everyone (and this member) that the session ends."""
