@@ -5,7 +5,8 @@ For a node, the compiler
 1. lays out every array the node needs in three pools (float64 `F`, int64 `I`, bool `B`):
    each block's `data()` constants and `state()`, one buffer per signal (the current sample of
    every output port), and the frames that go in and out of the node. A layout vector `L` holds
-   the offsets and shapes, so the kernel is called with six arguments whatever the graph;
+   the offsets and shapes; pools and `L` share one memory block `M`, so the kernel is called
+   as `kernel(n, k0, M)` whatever the graph;
 2. generates the kernel's Python source: a prologue that carves named views out of the pools,
    then a loop over the frame's samples that, at each sample k, copies inputs arriving at their
    ticks, runs every block's output function in sorted order (slower blocks on their ticks:
@@ -36,7 +37,13 @@ from .model import Model
 POOLS = {"f": np.float64, "i": np.int64, "b": np.bool_}
 POOL_NAMES = {"f": "F", "i": "I", "b": "B"}
 DTYPE_POOL = {"float64": "f", "int64": "i", "bool": "b"}
-KERNEL_FORMAT = 2   # bump when the generated code's conventions change
+KERNEL_FORMAT = 3   # bump when the generated code's conventions change
+#: The pools live in one byte block, passed to the kernel as its only array: numba unboxes
+#: each array argument on every call (~30 ns each), a quarter of a frame call's cost.
+#: Block layout: a header of 6 int64 (byte offset and length of F, I, B), then L (the entries'
+#: offsets and shapes) at byte HEADER_BYTES, then F, I and B, each starting on an ALIGN boundary.
+ALIGN = 64
+HEADER_BYTES = 64
 
 
 def cache_dir() -> Path:
@@ -93,11 +100,36 @@ class Layout:
         return entry
 
     def pools(self) -> dict[str, np.ndarray]:
-        out = {}
+        """The memory block "m" holding everything, and views of its parts: the pools "f",
+        "i", "b" (at least one element each) and the offsets "l"."""
+        parts = {"l": np.asarray(self.L or [0], dtype=np.int64)}
         for pool, chunks in self.chunks.items():
             data = np.concatenate(chunks) if chunks else np.zeros(0, POOLS[pool])
-            out[pool] = np.ascontiguousarray(data if data.size else np.zeros(1, POOLS[pool]))
+            parts[pool] = data.astype(POOLS[pool]) if data.size else np.zeros(1, POOLS[pool])
+        offsets, end = {}, HEADER_BYTES
+        for name in ("l", "f", "i", "b"):
+            offsets[name] = end
+            end = -(-(end + parts[name].nbytes) // ALIGN) * ALIGN
+        raw = np.zeros(end + ALIGN, np.uint8)
+        skip = -raw.ctypes.data % ALIGN                    # the block itself starts aligned
+        block = raw[skip:skip + end]
+        out = {"m": block}
+        for name, part in parts.items():
+            view = block[offsets[name]:offsets[name] + part.nbytes].view(part.dtype)
+            view[:] = part
+            out[name] = view
+        header = block[:48].view(np.int64)
+        for i, name in enumerate(("f", "i", "b")):
+            header[2 * i], header[2 * i + 1] = offsets[name], parts[name].size
         return out
+
+    def block_prologue(self) -> list[str]:
+        """The kernel's first lines: the pools and L as views of the memory block M."""
+        return ["    H = pool_bytes(M, 0, 6, np.int64)",
+                f"    L = pool_bytes(M, {HEADER_BYTES}, {max(len(self.L), 1)}, np.int64)",
+                "    F = pool_bytes(M, H[0], H[1], np.float64)",
+                "    I = pool_bytes(M, H[2], H[3], np.int64)",
+                "    B = pool_bytes(M, H[4], H[5], np.bool_)"]
 
     def view(self, pools: dict, var: str) -> np.ndarray:
         e = self.entries[var]
@@ -349,13 +381,15 @@ def generate_source(plan: NodePlan) -> str:
     lines.append(f"# block library {library_hash()}")
     for cls, alias in types.items():
         lines.append(f"#   {cls.type} {cls.__module__} {cls.source_hash()}")
-    lines += ["from numba import njit", "from pipeline.kernel_support import pool_view"]
+    lines += ["import numpy as np", "from numba import njit",
+              "from pipeline.kernel_support import pool_bytes, pool_view"]
     for cls, alias in types.items():
         lines.append(f"from {cls.__module__} import {cls.__name__} as {alias}")
         for fn in cls.functions():
             lines.append(f"{alias}_{fn} = {alias}.{fn}")
     lines += ["", "", "@njit(cache=True, error_model='numpy', nogil=True, boundscheck=False)",
-              "def kernel(n, k0, F, I, B, L):"]
+              "def kernel(n, k0, M):"]
+    lines += plan.layout.block_prologue()
     lines += [plan.layout.prologue_line(e) for e in plan.layout.entries.values()]
     ports = plan.inputs + plan.outputs
     # frame counters live in locals (registers) and are stored for the runtime on return
@@ -455,9 +489,7 @@ class Kernel:
 
 def kernel_signature():
     from numba import types
-    arr = lambda t: types.Array(t, 1, "C")
-    return types.int64(types.int64, types.int64, arr(types.float64), arr(types.int64),
-                       arr(types.boolean), arr(types.int64))
+    return types.int64(types.int64, types.int64, types.Array(types.uint8, 1, "C"))   # (n, k0, M)
 
 
 def load_kernel(source: str) -> Kernel:

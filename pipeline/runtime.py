@@ -80,10 +80,10 @@ class Node:
         overloads = list(kernel.function.overloads.values())
         self._fn = overloads[0].entry_point if len(overloads) == 1 else kernel.function
         pools = plan.layout.pools()
+        self.M = pools["m"]           # the kernel's only array: F, I, B and L are views of it
         self.F, self.I, self.B = pools["f"], pools["i"], pools["b"]
-        self._initial = (self.F.copy(), self.I.copy(), self.B.copy())
+        self._initial = self.M.copy()
         self._initial_insts = [(info, info.inst) for info in plan.blocks]
-        self.L = np.asarray(plan.layout.L or [0], dtype=np.int64)
         self.inputs = plan.inputs
         self.outputs = plan.outputs
         self._frames = {p.frame_var: self.view(p.frame_var)
@@ -128,8 +128,7 @@ class Node:
 
     def reset(self) -> None:
         """Back to the initial state and the initial parameter values (batches emptied)."""
-        for pool, initial in zip((self.F, self.I, self.B), self._initial):
-            pool[:] = initial
+        self.M[:] = self._initial
         for info, inst in self._initial_insts:
             info.inst = inst
 
@@ -162,7 +161,7 @@ class Node:
         if self.sources:
             self._produce(k0, n)
         try:
-            done = self._fn(n, k0, self.F, self.I, self.B, self.L)
+            done = self._fn(n, k0, self.M)
         except Exception as exc:  # a block raised inside the kernel
             index = int(self._current[0])
             block = self.plan.blocks[index].name if 0 <= index < len(self.plan.blocks) else None
