@@ -199,7 +199,10 @@ class Collector(Participant):
         self.publish_event("finished", windows=self.completed)
         if self.failures:
             return Stop("failed", 1, self.failures[0][1])
-        if self.lost_nodes and self.stop_now is not None and self.stop_now.status:
+        # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a
+        # finished node's event may trail its token): the wait above may end before it runs
+        lost = self.lost_nodes or [m.name for m in self.nodes() if m.state == "lost"]
+        if lost and self.stop_now is not None and self.stop_now.status:
             return Stop("failed", 1, self.stop_now.message)
         if self.stop_now is not None:
             return self.stop_now
