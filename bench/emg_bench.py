@@ -9,8 +9,10 @@ M-waves, mains, sensor noise), the 16-bit ADC, the comb filter, the envelope, α
 threshold and the 20 Hz intensity law, whose command goes back to the subject one pulse later.
 2 kHz, frames of 10 ms (20 samples), computed two ways in the same process, interleaved:
 
-- the fused node: the engine's generated kernel, called frame by frame (`Node.step`), and the
-  same through `Session.run` with nothing tapped;
+- the fused node: the engine's generated kernel, called frame by frame as the engine's frame
+  loops call it (`Node.stepper()`: the kernel bound to the node's memory), the same through
+  `Node.step` (its Python wrapper: I/O blocks, error attribution), and through `Session.run`
+  with nothing tapped;
 - numpy/scipy per frame: numpy expressions over the frame, `scipy.signal.sosfilt` with its
   state carried (`zi`) for the band-pass and the envelope, `lfilter` with `zi` for the artifact
   tail; what is sequential (the intent state machine, the law's one tick per pulse, the loop)
@@ -283,6 +285,12 @@ def main():
 
     def fused():
         node.reset()
+        k0, step = 0, node.stepper()
+        for _ in range(frames):
+            k0 += step(k0, FRAME)
+
+    def fused_step():
+        node.reset()
         k0, step = 0, node.step
         for _ in range(frames):
             k0 += step(k0, FRAME)
@@ -307,9 +315,10 @@ def main():
     fused()                                     # warm up (compiled already; caches, pages)
     one_frame()
     numpy_version()
-    t_fused, t_session, t_numpy, t_long = [], [], [], []
+    t_fused, t_step, t_session, t_numpy, t_long = [], [], [], [], []
     for _ in range(args.repeats):
         t_fused.append(timed(fused) / (frames * FRAME))
+        t_step.append(timed(fused_step) / (frames * FRAME))
         t_numpy.append(timed(numpy_version) / (np_frames * FRAME))
         t_session.append(timed(whole_session) / (frames * FRAME))
         t_long.append(timed(one_frame) / (frames * FRAME))
@@ -317,9 +326,11 @@ def main():
     best = lambda ts: 1.0 / min(ts)
     fused_rate, numpy_rate, session_rate = rate(t_fused), rate(t_numpy), rate(t_session)
     print(f"2. speed, {FRAME}-sample frames ({FRAME / fs * 1000:g} ms) at {fs:g} Hz, median (best) of {args.repeats}:")
-    print(f"   fused node (Node.step per frame):  {fused_rate / 1e6:7.2f} M samples/s "
+    print(f"   fused node (Node.stepper per frame): {fused_rate / 1e6:5.2f} M samples/s "
           f"({best(t_fused) / 1e6:.2f})  = {fused_rate / fs:9,.0f}× real time "
           f"(target ≥ {TARGETS['realtime']:,.0f}×)")
+    print(f"   fused node (Node.step per frame):  {rate(t_step) / 1e6:7.2f} M samples/s "
+          f"({best(t_step) / 1e6:.2f})  = {rate(t_step) / fs:9,.0f}× real time")
     print(f"   fused node via Session.run:        {session_rate / 1e6:7.2f} M samples/s "
           f"({best(t_session) / 1e6:.2f})  = {session_rate / fs:9,.0f}× real time")
     print(f"   numpy/scipy per frame:             {numpy_rate / 1e6:7.4f} M samples/s "

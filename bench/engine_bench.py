@@ -324,9 +324,9 @@ class Variants:
     def kernel_raw(self, frames):
         node, k0 = self.node, 0
         node.reset()
-        fn, M = node._fn, node.M
+        fn = node.stepper()            # the kernel bound to the node's memory block
         for _ in range(frames):
-            k0 += fn(FRAME, k0, M)
+            k0 += fn(k0, FRAME)
 
     def session_run(self, frames):
         self.session.run(frames * FRAME)
@@ -339,7 +339,7 @@ class Variants:
     def kernel_one_call(self, frames):
         big = self.big
         big.reset()
-        big._fn(frames * FRAME, 0, big.M)
+        big.stepper()(0, frames * FRAME)
 
     def hand_one_call(self, frames):
         self.z[:] = 0.0
@@ -479,7 +479,7 @@ TRIVIAL = {"graph": "trivial", "rate": 20000, "frame": 1,
 
 
 @njit(cache=True)
-def _noop(n, k0, M):
+def _noop(M, k0, n):
     return n
 
 
@@ -503,13 +503,13 @@ def call_costs(model, repeats: int) -> dict:
     fnode = full.nodes["main"]
     calls = 5000
     lines = {}
-    args = (0, 0, tnode.M)
+    args = (tnode.M, 0, 0)
     cases = [
         ("noop njit, same 3 arguments (dispatch floor)", _noop, args),
-        ("trivial graph: kernel(n=0)", tnode._fn, args),
+        ("trivial graph: kernel(n=0)", tnode.stepper(), (0, 0)),
         ("trivial graph: Node.step(k0, 0)", tnode.step, (0, 0)),
         ("trivial graph: Node.step(k0, 1)", tnode.step, (0, 1)),
-        ("20-block graph: kernel(n=0)", fnode._fn, (0, 0, fnode.M)),
+        ("20-block graph: kernel(n=0)", fnode.stepper(), (0, 0)),
         ("20-block graph: Node.step(k0, 0)", fnode.step, (0, 0)),
         ("hand-written: hand_frame(n=0)", hand_frame, (0, 0, np.zeros(48), hand_state(), np.zeros(1))),
     ]

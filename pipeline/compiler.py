@@ -6,7 +6,7 @@ For a node, the compiler
    each block's `data()` constants and `state()`, one buffer per signal (the current sample of
    every output port), and the frames that go in and out of the node. A layout vector `L` holds
    the offsets and shapes; pools and `L` share one memory block `M`, so the kernel is called
-   as `kernel(n, k0, M)` whatever the graph;
+   as `kernel(M, k0, n)` whatever the graph;
 2. generates the kernel's Python source: a prologue that carves named views out of the pools,
    then a loop over the frame's samples that, at each sample k, copies inputs arriving at their
    ticks, runs every block's output function in sorted order (slower blocks on their ticks:
@@ -37,7 +37,7 @@ from .model import Model
 POOLS = {"f": np.float64, "i": np.int64, "b": np.bool_}
 POOL_NAMES = {"f": "F", "i": "I", "b": "B"}
 DTYPE_POOL = {"float64": "f", "int64": "i", "bool": "b"}
-KERNEL_FORMAT = 3   # bump when the generated code's conventions change
+KERNEL_FORMAT = 4   # bump when the generated code's conventions change
 #: The pools live in one byte block, passed to the kernel as its only array: numba unboxes
 #: each array argument on every call (~30 ns each), a quarter of a frame call's cost.
 #: Block layout: a header of 6 int64 (byte offset and length of F, I, B), then L (the entries'
@@ -388,7 +388,7 @@ def generate_source(plan: NodePlan) -> str:
         for fn in cls.functions():
             lines.append(f"{alias}_{fn} = {alias}.{fn}")
     lines += ["", "", "@njit(cache=True, error_model='numpy', nogil=True, boundscheck=False)",
-              "def kernel(n, k0, M):"]
+              "def kernel(M, k0, n):"]
     lines += plan.layout.block_prologue()
     lines += [plan.layout.prologue_line(e) for e in plan.layout.entries.values()]
     ports = plan.inputs + plan.outputs
@@ -489,7 +489,7 @@ class Kernel:
 
 def kernel_signature():
     from numba import types
-    return types.int64(types.int64, types.int64, types.Array(types.uint8, 1, "C"))   # (n, k0, M)
+    return types.int64(types.Array(types.uint8, 1, "C"), types.int64, types.int64)   # (M, k0, n)
 
 
 def load_kernel(source: str) -> Kernel:

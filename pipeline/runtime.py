@@ -11,6 +11,7 @@ in dependency order, each input frame copied from the node that produced it.
 from __future__ import annotations
 
 import bisect
+import functools
 import json
 import time
 from collections.abc import Sequence
@@ -76,11 +77,12 @@ class Node:
         self.plan = plan
         self.name = plan.node
         self.kernel = kernel
-        # the compiled entry point itself: skips the dispatcher's type matching on every call
-        overloads = list(kernel.function.overloads.values())
-        self._fn = overloads[0].entry_point if len(overloads) == 1 else kernel.function
         pools = plan.layout.pools()
         self.M = pools["m"]           # the kernel's only array: F, I, B and L are views of it
+        # the compiled entry point itself (no type matching on each call), bound to M
+        overloads = list(kernel.function.overloads.values())
+        entry = overloads[0].entry_point if len(overloads) == 1 else kernel.function
+        self._kernel = functools.partial(entry, self.M)
         self.F, self.I, self.B = pools["f"], pools["i"], pools["b"]
         self._initial = self.M.copy()
         self._initial_insts = [(info, info.inst) for info in plan.blocks]
@@ -161,14 +163,26 @@ class Node:
         if self.sources:
             self._produce(k0, n)
         try:
-            done = self._fn(n, k0, self.M)
+            done = self._kernel(k0, n)
         except Exception as exc:  # a block raised inside the kernel
-            index = int(self._current[0])
-            block = self.plan.blocks[index].name if 0 <= index < len(self.plan.blocks) else None
-            raise RunFailure(self.name, block, f"{type(exc).__name__}: {exc}") from exc
+            raise self.failure(exc) from exc
         if self.sinks:
             self._consume(k0, done)
         return done
+
+    def stepper(self):
+        """What a frame loop calls: step(k0, n) -> samples run. For a node without I/O blocks
+        it is the kernel itself, bound to the node's memory: no Python frame per call (a third
+        of a 20-sample frame's cost), but a block's exception comes out as it was raised, so
+        the loop turns it into failure(exc) (RunFailure and UserError pass as they are)."""
+        return self.step if (self.sources or self.sinks) else self._kernel
+
+    def failure(self, exc: Exception) -> RunFailure:
+        """A block's exception out of the kernel, as a RunFailure naming the block (the one
+        the kernel recorded last) and this node."""
+        index = int(self._current[0])
+        block = self.plan.blocks[index].name if 0 <= index < len(self.plan.blocks) else None
+        return RunFailure(self.name, block, f"{type(exc).__name__}: {exc}")
 
     def _produce(self, k0: int, n: int) -> None:
         for info, ports in self.sources:
@@ -394,6 +408,7 @@ class Session:
         per_frame = [(sig, node, port) for sig, node, port in taps if not port.batched]
         held = {sig: [] for sig, _, _ in per_frame}
         stoppable = [node for node in self.nodes.values() if node.plan.uses_stop]
+        steps = {node: node.stepper() for node in self.nodes.values()}
         for node in self.nodes.values():
             if node.plan.ahead:
                 node.step(0, 0)      # the first frame of each delay sent ahead: its initial state
@@ -419,7 +434,12 @@ class Session:
                         producer, out = self._producer[port.signal]
                         got = producer.output_frame(out)
                         node.input_frame(port)[: len(got)] = got
-                done = min(done, node.step(k0, done))
+                try:
+                    done = min(done, steps[node](k0, done))
+                except (RunFailure, UserError):
+                    raise
+                except Exception as exc:     # a block raised inside the kernel
+                    raise node.failure(exc) from exc
             for sig, node, port in per_frame:
                 held[sig].append(node.output_frame(port)[: ticks(k0, done, port.ratio)].copy())
             reached = k0 + done

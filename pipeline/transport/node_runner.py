@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
 from . import keys
@@ -237,6 +238,7 @@ class NodeRunner(Participant):
         trace = self._trace_arrays(len(windows)) if self.trace else None
         inbox, c, clock = self.inbox, self.counters, time.perf_counter
         step_progress = max(1, plan.credit // 4)
+        run_frame = node.stepper()
         for w, (k0, n) in enumerate(windows):
             self.window = w
             if not inbox.empty():
@@ -267,7 +269,12 @@ class NodeRunner(Participant):
             if trace is not None:
                 trace[0][w] = time.monotonic_ns()
             start = clock()
-            done = node.step(k0, n)
+            try:
+                done = run_frame(k0, n)
+            except (RunFailure, UserError):
+                raise
+            except Exception as exc:        # a block raised inside the kernel
+                raise node.failure(exc) from exc
             tet = clock() - start
             if trace is not None:
                 trace[1][w] = time.monotonic_ns()
@@ -505,7 +512,6 @@ class _Failed(Exception):
 
 
 def _failure(node: str, exc: BaseException) -> _Failed:
-    from ..errors import UserError
     if isinstance(exc, UserError):
         return _Failed(f"node '{node}': {exc.render().removeprefix('error: ')}")
     if isinstance(exc, RunFailure):

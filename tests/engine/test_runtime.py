@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+import pytest
+
 from pipeline.model import load_model
-from pipeline.runtime import Session
+from pipeline.runtime import RunFailure, Session
 from pipeline.testing import run_graph
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -27,6 +29,23 @@ def test_stop_simulation_ends_the_run_after_the_flagged_sample():
     for frame in (1, 5, 8, 100):
         signals = run_graph(stop_graph(17), 50, frame=frame)
         assert np.array_equal(signals["x.out"], np.arange(18.0))
+
+
+def test_an_exception_in_the_kernel_names_its_node_and_block():
+    # no shipped block raises inside a kernel, so the kernel is replaced by one that does what
+    # a raising block's code would: record which block runs (current[0]), then raise
+    session = Session(load_model(stop_graph(17)))
+    node = session.nodes["main"]
+    names = [b.name for b in node.plan.blocks]
+
+    def kernel(k0, n):
+        node._current[0] = names.index("halt")
+        raise ValueError("a NaN gain")
+    node._kernel = kernel
+    for run in (lambda: session.run(50), lambda: node.step(0, 8)):   # the frame loop; Node.step
+        with pytest.raises(RunFailure) as failure:
+            run()
+        assert str(failure.value) == "block 'halt' in node 'main' failed: ValueError: a NaN gain"
 
 
 def test_second_run_loads_the_kernel_from_the_cache(tmp_path):
