@@ -408,7 +408,7 @@ class Session:
         per_frame = [(sig, node, port) for sig, node, port in taps if not port.batched]
         held = {sig: [] for sig, _, _ in per_frame}
         stoppable = [node for node in self.nodes.values() if node.plan.uses_stop]
-        steps = {node: node.stepper() for node in self.nodes.values()}
+        steps = [(node, node.stepper()) for node in self.nodes.values()]
         for node in self.nodes.values():
             if node.plan.ahead:
                 node.step(0, 0)      # the first frame of each delay sent ahead: its initial state
@@ -428,14 +428,14 @@ class Session:
                         producer, out = self._ahead_producer[port.signal]
                         rows = ticks(k0, n, out.ratio)
                         node.input_frame(port)[:rows] = producer.ahead_frame(out, rows)
-            for node in self.nodes.values():
+            for node, run_frame in steps:
                 for port in node.remote_inputs:
                     if port.signal not in self._ahead_producer:
                         producer, out = self._producer[port.signal]
                         got = producer.output_frame(out)
                         node.input_frame(port)[: len(got)] = got
                 try:
-                    done = min(done, steps[node](k0, done))
+                    done = min(done, run_frame(k0, done))
                 except (RunFailure, UserError):
                     raise
                 except Exception as exc:     # a block raised inside the kernel
