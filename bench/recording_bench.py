@@ -4,7 +4,8 @@
 
 1. Recording overhead: the same graph run in-process as fast as possible, with and without
    recording every block output (interleaved repeats; ratio of medians); and a real-time
-   session's CPU time with and without recording.
+   session's CPU time with and without recording; and `rehabflow run` of emg_intent, with and
+   without `--record`, end to end (fresh processes, warm kernel cache).
 2. Replay speed: a 10-minute 2 kHz emg_intent session is recorded once, then replayed through
    its graph (`rehabflow replay` at --speed max): the run alone, and with loading the file.
 3. Bytes per hour per 2 kHz channel: one float64 channel (the EMG) recorded with zstd, lz4 and
@@ -12,6 +13,7 @@
 """
 import argparse
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -69,6 +71,24 @@ def paced(graph, seconds, folder):
           f"(+{100 * (out['with'] - out['without']) / seconds:.1f} points)")
 
 
+def command(graph, repeats, folder):
+    """What a user runs: `rehabflow run GRAPH` for the graph's own duration, with and without
+    `--record`, each a fresh process from a warm kernel cache (interleaved; medians)."""
+    base = [sys.executable, "-m", "pipeline.cli", "run", str(graph)]
+    subprocess.run(base, capture_output=True, check=True, cwd=folder)        # warm the cache
+    plain, recorded = [], []
+    for i in range(repeats):
+        out = folder / f"cli-{graph.stem}-{time.time_ns()}.mcap"       # never an existing file
+        for times, extra in ((plain, []), (recorded, ["--record", str(out)])):
+            start = time.perf_counter()
+            subprocess.run(base + extra, capture_output=True, check=True, cwd=folder)
+            times.append(time.perf_counter() - start)
+    p, r = statistics.median(plain), statistics.median(recorded)
+    print(f"   rehabflow run {graph.name} [--record]: {p:.2f} s without, {r:.2f} s with "
+          f"-> {100 * (r / p - 1):+.1f} % (wall, process start to exit, median of {repeats})")
+    return p, r
+
+
 def replay_speed(minutes, folder):
     model = load_model(EMG)
     samples = int(minutes * 60 * model.base_rate)
@@ -124,6 +144,8 @@ def main():
                 overhead(graph, seconds, args.repeats, folder)
         print("1b. Recording a real-time session (--speed 1)")
         paced(EMG, 20, folder)
+        print("1c. The command as a user runs it")
+        command(EMG, max(args.repeats, 7), folder)
         print("2. Replay speed of the emg_intent session")
         replay_speed(args.minutes, folder)
         print("3. Bytes per hour per 2 kHz channel")
