@@ -59,6 +59,18 @@ class Template:
         return "".join(str(p) for p in self.parts)
 
 
+def plain_data(value):
+    """A loaded value as plain data (dicts, lists, scalars), each ${...} reference back to its
+    text: what a JSON Schema validator or a YAML dumper takes."""
+    if isinstance(value, (Ref, Template)):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: plain_data(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [plain_data(v) for v in value]
+    return value
+
+
 Path_ = tuple  # a path into the document: keys and list indices from the root
 
 

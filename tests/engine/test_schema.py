@@ -20,24 +20,13 @@ from pipeline.cli import main as cli_main
 from pipeline.model import coerce_param
 from pipeline.registry import load_library
 from pipeline.schema import graph_schema
-from pipeline.yamlsource import Ref, Template, load_file, load_text
+from pipeline.yamlsource import load_file, load_text, plain_data
 
 ROOT = Path(__file__).resolve().parents[2]
 GRAPH_FILES = sorted(p for p in (ROOT / "graphs").rglob("*.yaml")
                      if isinstance(load_file(p).data, dict) and "graph" in load_file(p).data)
 VALID_FILES = sorted(p for p in (ROOT / "tests" / "bad_graphs" / "valid").rglob("*.yaml")
                      if "graph" in load_file(p).data)
-
-
-def plain(value):
-    """A loaded graph as JSON data: ${...} references back to their text."""
-    if isinstance(value, (Ref, Template)):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [plain(v) for v in value]
-    return value
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +64,7 @@ def test_the_command_prints_a_valid_draft_2020_12_schema(capsys, tmp_path):
 
 @pytest.mark.parametrize("path", GRAPH_FILES + VALID_FILES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_shipped_graph_validates_against_the_schema(validator, path):
-    data = plain(load_file(path).data)
+    data = plain_data(load_file(path).data)
     errors = [f"{list(e.absolute_path)}: {e.message}" for e in validator.iter_errors(data)]
     assert not errors, errors
 
@@ -201,4 +190,4 @@ def test_schema_and_engine_agree_on_the_default_and_the_range_edges(schema, type
 def test_a_loaded_value_and_its_yaml_text_agree():
     # the schema sees what the YAML 1.2 loader gives: `on` is text, 2e3 a number
     data = load_text("a: on\nb: 2e3\nc: ${x}\n", "<t>").data
-    assert plain(data) == {"a": "on", "b": 2000.0, "c": "${x}"}
+    assert plain_data(data) == {"a": "on", "b": 2000.0, "c": "${x}"}

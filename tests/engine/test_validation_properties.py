@@ -24,7 +24,7 @@ from pipeline.compiler import plan_node
 from pipeline.errors import UserError
 from pipeline.model import load_model
 from pipeline.registry import load_library
-from pipeline.yamlsource import Ref, Template, load_text
+from pipeline.yamlsource import load_text, plain_data
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = {"graphs": ROOT / "graphs", "valid": ROOT / "tests" / "bad_graphs" / "valid"}
@@ -134,17 +134,6 @@ RATES = st.sampled_from([0, -1, 1, 3, 7, 250, 333, 500, 1000, 2000, 4000, 1e9, 0
                          math.nan, "fast", None, True])
 
 
-def plain(value):
-    """The loaded document as plain YAML-dumpable data (references back to their text)."""
-    if isinstance(value, (Ref, Template)):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [plain(v) for v in value]
-    return value
-
-
 def containers(data, path=()):
     """Every (path, mapping or list) in the document."""
     if isinstance(data, (dict, list)):
@@ -156,7 +145,7 @@ def containers(data, path=()):
 
 @st.composite
 def structure_mutation(draw, text: str) -> str:
-    data = plain(load_text(text, "<mutated>").data)
+    data = plain_data(load_text(text, "<mutated>").data)
     if not isinstance(data, dict):
         return text
     kind = draw(st.sampled_from(["drop", "rename", "retype_value", "wire", "block_type", "rate",
