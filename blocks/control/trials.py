@@ -9,7 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
-from pipeline.block import Param, ParamError, inline
+from blocks.signal.sos_filter import sos_sample
+from pipeline.block import Param, ParamError
 
 TRIAL_LENGTH = Param("trial_length", "float", default=10.0, unit="s", range="(0, inf)",
                      doc="duration T of one trial (paper: 10 s)")
@@ -219,16 +220,6 @@ def real_causal_convolution(g_re, g_im, x, out, zr, zi, yr, yi, rev, cos_h, sin_
 
 
 
-@inline
-def _sections(sos, state, v):
-    """One sample through the cascade (transposed direct form II, as scipy's sosfilt)."""
-    for s in range(sos.shape[0]):
-        out = sos[s, 0] * v + state[s, 0]
-        state[s, 0] = sos[s, 1] * v - sos[s, 4] * out + state[s, 1]
-        state[s, 1] = sos[s, 2] * v - sos[s, 5] * out
-        v = out
-    return v
-
 @njit(error_model="numpy", nogil=True, cache=True)
 def sos_filtfilt(sos, zi, x, y):
     """Zero-phase filtering: forward then backward through the sections, each pass started at
@@ -241,7 +232,7 @@ def sos_filtfilt(sos, zi, x, y):
         state[s, 1] = zi[s, 1] * x[0]
     for i in range(n):
         v = x[i]
-        v = _sections(sos, state, v)
+        v = sos_sample(sos, state, v)
         y[i] = v
     last = y[n - 1]
     for s in range(ns):
@@ -249,5 +240,5 @@ def sos_filtfilt(sos, zi, x, y):
         state[s, 1] = zi[s, 1] * last
     for i in range(n - 1, -1, -1):
         v = y[i]
-        v = _sections(sos, state, v)
+        v = sos_sample(sos, state, v)
         y[i] = v

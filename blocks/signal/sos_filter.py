@@ -56,11 +56,17 @@ class SosFilter(Block):
 def sos_cascade(sos, zi, u, y):
     """The cascade of sections, element by element (shared by every SOS-based block)."""
     for j in range(y.size):
-        x = u[j % u.size]
-        for s in range(sos.shape[0]):
-            out = sos[s, 0] * x + zi[j, s, 0]
-            zi[j, s, 0] = sos[s, 1] * x - sos[s, 4] * out + zi[j, s, 1]
-            zi[j, s, 1] = sos[s, 2] * x - sos[s, 5] * out
-            x = out
-        y[j] = x
+        y[j] = sos_sample(sos, zi[j], u[j % u.size])
+
+
+@inline
+def sos_sample(sos, state, x):
+    """One sample x through the cascade, transposed direct form II as scipy's sosfilt; state
+    holds the two delays of each section (sections × 2), updated in place."""
+    for s in range(sos.shape[0]):
+        out = sos[s, 0] * x + state[s, 0]
+        state[s, 0] = sos[s, 1] * x - sos[s, 4] * out + state[s, 1]
+        state[s, 1] = sos[s, 2] * x - sos[s, 5] * out
+        x = out
+    return x
 
