@@ -23,7 +23,6 @@ gets its configuration from `zenoh_config`, which sets everything explicitly:
 """
 from __future__ import annotations
 
-import ipaddress
 import json
 import os
 from dataclasses import dataclass
@@ -73,15 +72,6 @@ def parse_endpoint(text: str, option: str = "--connect") -> tuple[str, str, int]
         raise UserError(f"{option} {text}: port {number} is out of range", loc=Loc(option),
                         allowed="a port in [0, 65535]")
     return proto, host.strip("[]"), number
-
-
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = False,

@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from ..compiler import Port
 from ..frames import FLAG_LAST, encode, signal_key
 from ..runtime import Result, RunFailure, ticks
 from . import keys, sessions
@@ -63,8 +64,6 @@ class Collector(Participant):
         self.recorder = recorder
         self.frames = {sig: [] for sig in self.taps}           # seq order
         self.inputs: list[InputPort] = []
-        self.completed = 0
-        self._progress_sent = 0
         self.gaps = 0
         self._held_back = {sig: [] for sig in self.taps}       # (frame, bytes) awaiting a stop decision
         self._changes = sorted(plan.changes, key=lambda c: c.sample)
@@ -76,10 +75,9 @@ class Collector(Participant):
         for i, sig in enumerate(self.taps):
             producer = self.plan.producer[sig]
             width, dtype = model.blocks[sig[0]].out_widths[sig[1]], model.blocks[sig[0]].out_dtypes[sig[1]]
-            port = _PortInfo(sig, width, dtype, model.ratio(sig[0]))
+            port = Port(sig, width, dtype, model.ratio(sig[0]), frame_var="", counter=-1)  # no kernel here
             self.inputs.append(InputPort(port, i, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
-                                         np.dtype(np.bool_ if dtype == "bool" else dtype),
-                                         keys.attachment(s, producer)))
+                                         np.dtype(dtype), keys.attachment(s, producer)))
             self._sub(signal_key(s, *sig), lambda smp, i=i: self.inbox.put(
                 (FRAME, i, smp.payload.to_bytes(), smp.attachment.to_bytes() if smp.attachment is not None else None)))
 
@@ -115,11 +113,6 @@ class Collector(Participant):
                 self.flush_progress()
             if self.recorder is not None:
                 self._release()
-
-    def flush_progress(self) -> None:
-        if self.z is not None and self.completed != self._progress_sent:
-            self._progress_pub.put(str(self.completed).encode())
-            self._progress_sent = self.completed
 
     # -- recording: frame bytes as received; past a stop sample, cut --
     def _record(self, inp, f, payload) -> None:
@@ -235,15 +228,11 @@ class Collector(Participant):
         return end
 
     def signals(self, end: int) -> tuple[dict, dict]:
-        model = self.plan.model
         out, rates = {}, {}
-        for sig in self.taps:
-            name = f"{sig[0]}.{sig[1]}"
-            info = model.blocks[sig[0]]
-            width, dtype = info.out_widths[sig[1]], info.out_dtypes[sig[1]]
-            np_dtype = np.bool_ if dtype == "bool" else np.dtype(dtype)
-            rows = ticks(0, end, model.ratio(sig[0]))
-            frames = self.frames[sig]
+        for inp in self.inputs:
+            name, width, np_dtype = inp.name, inp.port.width, inp.dtype
+            rows = ticks(0, end, inp.port.ratio)
+            frames = self.frames[inp.port.signal]
             if all(f.seq == i for i, f in enumerate(frames)):       # complete: join them
                 parts = [f.data for f in frames] or [np.zeros((0, width), np_dtype)]
                 data = np.concatenate(parts).astype(np_dtype, copy=False)[:rows]
@@ -253,7 +242,7 @@ class Collector(Participant):
                     if f.first < rows:
                         data[f.first:f.first + f.count] = f.data[: rows - f.first]
             out[name] = data[:, 0] if width == 1 else data
-            rates[name] = model.signal_rate(sig)
+            rates[name] = inp.rate
         return out, rates
 
     def status(self) -> dict:
@@ -261,11 +250,6 @@ class Collector(Participant):
         out.update({"windows": self.completed, "gaps": self.gaps,
                     "collecting": [f"{b}.{p}" for b, p in self.taps]})
         return out
-
-
-class _PortInfo:
-    def __init__(self, signal, width, dtype, ratio):
-        self.signal, self.width, self.dtype, self.ratio = signal, width, dtype, ratio
 
 
 # ------------------------------------------------------------------------------ launcher

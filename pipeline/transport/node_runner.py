@@ -110,8 +110,6 @@ class NodeRunner(Participant):
         self.inputs: list[InputPort] = []
         self.outputs: list[OutputPort] = []
         self.window = 0                  # the window being (or next to be) computed
-        self.completed = 0               # windows completed
-        self._progress_sent = 0
         self.end_sample = 0
         self.trace = trace
         model = plan.model
@@ -137,7 +135,7 @@ class NodeRunner(Participant):
         for i, port in enumerate(node.remote_inputs):
             sig = port.signal
             producer = plan.producer[sig]
-            dtype = np.dtype(np.bool_ if port.dtype == "bool" else port.dtype)
+            dtype = np.dtype(port.dtype)
             inp = InputPort(port, i, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig), dtype,
                             keys.attachment(s, producer), target=node.input_frame(port))
             self.inputs.append(inp)
@@ -187,7 +185,6 @@ class NodeRunner(Participant):
             self.wait_for_members()
             self._check_routes()
             self.state = "running"
-            self.started_run = time.monotonic()
             try:
                 self._loop()
                 outcome = Stop("complete", 0) if self.stop_at is None else Stop("stopped", 0)
@@ -198,13 +195,11 @@ class NodeRunner(Participant):
         except Refused as exc:
             outcome = Stop("refused", 1, exc.render())
             self.state = "refused"
-            self.close_node()
             self.close()
             return outcome
         except _Failed as exc:
             outcome = Stop("failed", 1, exc.message)
             self.state = "failed"
-            self.last_error = exc.message
             self.publish_event("failed", message=exc.message, sample=self.end_sample)
             self.stop_session(None, "failed", exc.message)
         except Stop as stop:      # stopped while waiting for the others to join
@@ -213,7 +208,7 @@ class NodeRunner(Participant):
             self.close_node()
         if outcome.state != "failed":
             self.state = outcome.state if outcome.state != "complete" else "finished"
-            self.flush_progress(force=True)
+            self.flush_progress()
             self.publish_event("finished", state=outcome.state, sample=self.end_sample,
                                windows=self.completed, counters=self._counters(),
                                published={o.name: o.published for o in self.outputs})
@@ -453,11 +448,6 @@ class NodeRunner(Participant):
             out.publisher.put(encode(w, first, out.rate, data, last), attachment=self._attachment)
             out.published += 1
             self.counters.frames_out += 1
-
-    def flush_progress(self, force: bool = False) -> None:
-        if self.z is not None and self.completed != self._progress_sent:
-            self._progress_pub.put(str(self.completed).encode())
-            self._progress_sent = self.completed
 
     # ------------------------------------------------------------------- health
     def on_lost(self, member) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_ZEROS, FrameError, decode, signal_key
 from . import keys, sessions
-from .config import open_session, zenoh_config
+from .config import ROUTER_DEFAULT, open_session, zenoh_config
 
 SPARK = "▁▂▃▄▅▆▇█"
 
@@ -195,7 +195,7 @@ def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
     sub = z.declare_subscriber(signal_key(sid, block, port), lambda smp: incoming.append(smp.payload.to_bytes()))
     ended = threading.Event()
     live = z.liveliness().declare_subscriber(
-        f"rehabflow/{sid}/@node/*/*", lambda smp: ended.set() if str(smp.kind).endswith("DELETE") else None)
+        keys.members_key(sid, "node"), lambda smp: ended.set() if str(smp.kind).endswith("DELETE") else None)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *a: stop.set())
     start = time.monotonic()
@@ -241,7 +241,7 @@ def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
 # ----------------------------------------------------------------------------- router
 def router(listen=(), connect=(), tls=None, echo=print, ready=None) -> int:
     """A zenoh router in this Python process, until Ctrl-C or SIGTERM."""
-    listen = list(listen) or ["tcp/127.0.0.1:7447"]
+    listen = list(listen) or [ROUTER_DEFAULT]
     z = open_session(zenoh_config("router", listen, connect, tls=tls), listen, connect)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *a: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}

@@ -34,7 +34,7 @@ from . import keys
 from .config import open_session, zenoh_config
 from .plan import RunPlan
 
-FRAME, PROGRESS, EVENT, CONTROL, ALIVE, INTERRUPT, QUIT = range(7)
+FRAME, PROGRESS, EVENT, CONTROL, ALIVE, INTERRUPT = range(6)
 LOST_GRACE = 0.05        # s: a "finished" event may trail its owner's token (other callback thread)
 IDLE_FLUSH = 0.002       # s: blocked this long, a member publishes its progress
 LINGER = 10.0            # s: how long a finished member waits for the others to finish
@@ -123,6 +123,8 @@ class Participant:
         self.state = "starting"
         self.rejected = 0
         self._reject_logged = 0
+        self.completed = 0              # windows completed (what flush_progress announces)
+        self._progress_sent = 0
 
     # ------------------------------------------------------------------ zenoh session
     def open(self) -> None:
@@ -341,8 +343,6 @@ class Participant:
             self._on_alive(message[1], message[2])
         elif kind == INTERRUPT:
             self.interrupt(message[1])
-        elif kind == QUIT:
-            raise Stop("interrupted", 130, message[1])
 
     # ------------------------------------------------------------------ liveliness
     def _on_alive(self, key: str, kind: str) -> None:
@@ -374,7 +374,6 @@ class Participant:
             member.token, member.state = token, "present"
             if back:
                 self.note(f"{member.label} is back after {time.monotonic() - member.lost_at:.2f} s")
-                self.on_back(member)
             return
         if member.token is None or member.token.nonce != token.nonce:
             return          # a refused duplicate leaving
@@ -419,9 +418,6 @@ class Participant:
         if self.lingering:
             return
         self.stop_session(None, "lost", f"{member.label} was lost")
-
-    def on_back(self, member: Member) -> None:
-        pass
 
     # ---------------------------------------------------------- progress, events, control
     def _on_progress(self, key: str, payload: bytes) -> None:
@@ -526,7 +522,10 @@ class Participant:
             self.stop_session(None, "interrupted", f"{why} ({self.kind} '{self.name}')")
 
     def flush_progress(self) -> None:
-        pass
+        """Tell the producers how many windows this member has completed (their credit)."""
+        if self.z is not None and self.completed != self._progress_sent:
+            self._progress_pub.put(str(self.completed).encode())
+            self._progress_sent = self.completed
 
     # ----------------------------------------------------------------------- barrier
     def expected(self) -> list[Member]:
@@ -618,7 +617,6 @@ class Participant:
     def reject(self, text: str) -> None:
         """A message that is not what it should be: counted, logged (not every one), ignored."""
         self.rejected += 1
-        self.last_rejection = text
         if self._reject_logged < 10 or self.rejected % 1000 == 0:
             self._reject_logged += 1
             more = "" if self._reject_logged != 10 else " (further rejections are counted, logged every 1000th)"
