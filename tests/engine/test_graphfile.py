@@ -315,7 +315,6 @@ def test_set_reaches_into_a_mapping_profile_value(tmp_path):
         "graph: nested\nrate: 10\nprofile: p.yaml\n"
         "blocks:\n  c: {type: constant, value: 1.0}\n  g: {type: gain, gain: ${reach.gain}}\n"
         "wires:\n  - c -> g\n")
-    from pipeline.model import load_model
     assert float(load_model(tmp_path / "g.yaml").blocks["g"].inst.p.gain[0]) == 2.0
     model = load_model(tmp_path / "g.yaml", set_args=["reach.gain=5"])
     assert float(model.blocks["g"].inst.p.gain[0]) == 5.0

@@ -142,13 +142,7 @@ def test_schedule_cuts_frames_at_parameter_changes():
     from pipeline.runtime import ParamChange, Schedule
     changes = [ParamChange(7, "g", "gain", 1.0), ParamChange(25, "g", "gain", 2.0),
                ParamChange(25, "g", "gain", 3.0), ParamChange(0, "g", "gain", 0.5)]
-    expected, k0, cuts = [], 0, [7, 25, 30]
-    for cut in cuts:
-        while k0 < cut:
-            n = min(10, cut - k0)
-            expected.append((k0, n))
-            k0 += n
-    windows = Schedule(30, 10, changes)
-    assert list(windows) == expected == [(0, 7), (7, 10), (17, 8), (25, 5)]
-    assert len(windows) == 4 and windows[-1] == (25, 5) and windows[1:3] == expected[1:3]
+    windows = Schedule(30, 10, changes)       # frames of 10, cut at 7 and 25
+    assert list(windows) == [(0, 7), (7, 10), (17, 8), (25, 5)]
+    assert len(windows) == 4 and windows[-1] == (25, 5) and windows[1:3] == [(7, 10), (17, 8)]
     assert list(Schedule(0, 10)) == [] and list(Schedule(5, 10)) == [(0, 5)]

@@ -145,8 +145,7 @@ nodes:
 
 
 def test_two_sessions_on_one_machine_never_mix(tx, chain, tmp_path):
-    from pipeline.model import load_model
-    from pipeline.runtime import Session
+    from pipeline.testing import run_graph
     from pipeline.transport import sessions
     runs = {}
     seconds = 40.0     # a simulation long enough for the two to run at the same time
@@ -160,8 +159,7 @@ def test_two_sessions_on_one_machine_never_mix(tx, chain, tmp_path):
         stdout, stderr = proc.communicate(timeout=300)
         assert proc.returncode == 0, stderr
         assert "gaps 0, late frames 0, rejected messages 0" in stdout, stdout
-        model = load_model(chain, set_args=[f"hz={hz}"])
-        expected = Session(model).run(int(seconds * 1000)).signals
+        expected = run_graph(chain, int(seconds * 1000), set_args=[f"hz={hz}"])
         saved = np.load(out)
         assert tx.same_signals({k: saved[k] for k in saved.files if "@" not in k}, expected) == ""
 

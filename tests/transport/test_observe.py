@@ -87,14 +87,13 @@ def test_status_without_a_session_says_how_to_start_one(tx, tmp_path):
 
 def test_a_recording_over_zenoh_has_one_message_per_frame_as_sent(tx, tmp_path):
     from pipeline.frames import FLAG_LAST, decode
-    from pipeline.model import load_model
     from pipeline.recording import load
-    from pipeline.runtime import Session
+    from pipeline.testing import run_graph
     out = tmp_path / "chain.mcap"
     proc = tx.cli("run", CHAIN, "--duration", 1.0, "--frame", 7, "--record", out)
     assert proc.returncode == 0, proc.stderr
     rec = load(out)
-    expected = Session(load_model(CHAIN, frame=7)).run(1000).signals
+    expected = run_graph(CHAIN, 1000, frame=7)
     for name, data in expected.items():
         assert rec[name].data.tobytes() == data.tobytes(), name
         assert rec[name].frames == 143 and not rec[name].gaps        # ceil(1000 / 7) frames
