@@ -64,9 +64,9 @@ def structured(block, plan):
     p = block.p
     beta = np.asarray(p.beta, dtype=np.float64)
     u, e = trial_data(n)
-    half = g_re.size - 1
-    scratch = {"rhs": np.zeros(n - r), "dw": np.zeros(n - r), "zr": np.zeros(half), "zi": np.zeros(half),
-               "yr": np.zeros(half + 1), "yi": np.zeros(half + 1)}
+    # the update's scratch as the block allocates it (rhs, dw, zr, zi, yr, yi, in its order)
+    scratch = {k: v for k, v in block.state(SimpleNamespace(fs=FS)).items()
+               if k not in ("u_trial", "e_trial")}
 
     def run(u_in):
         u_work = u_in.copy()
@@ -160,12 +160,43 @@ def bench_session(repeats):
           f"start-up {startup:.2f} s")
 
 
+def all_at_once():
+    """Beyond the robustness test (one parameter off by ±30% at a time, asserted there): every
+    elbow parameter off at once, in the two directions that hurt most. Reported, not a target."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("rehabflow_reach_plants",
+                                                  ROOT / "tests" / "reach" / "plants.py")
+    plants = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plants)
+    from pipeline.testing import run_graph
+    elbow = {**plants.ELBOW, "b_p": 1.0}
+    elbow_fes = {**plants.ELBOW, "b_p": plants.FES_GAIN}
+    taps = ["metrics.rms", "metrics.done"]
+    print("Every elbow parameter off by 30% at once (RMS error per trial, °):")
+    for label, scales in (("M+, B/K/g/gain−", {"inertia": 1.3, "damping": 0.7, "stiffness": 0.7,
+                                                "gravity_gain": 0.7, "b_p": 0.7}),
+                          ("M−, B/K/g/gain+", {"inertia": 0.7, "damping": 1.3, "stiffness": 1.3,
+                                                "gravity_gain": 1.3, "b_p": 1.3})):
+        for ilc, graph, samples in (
+                ("ilc_p", plants.elbow_p_graph({k: elbow[k] * v for k, v in scales.items()}, trials=15), 150_000),
+                ("ilc_newton", plants.fes_newton_graph({k: elbow_fes[k] * v for k, v in scales.items()},
+                                                       trials=10), 100_000)):
+            rms = plants.per_trial(run_graph(graph, samples, taps=taps))
+            hit = plants.first_below_2_degrees(rms)
+            print(f"  {ilc:<11} {label:<17} below 2° at trial {hit or 'never'}: "
+                  + " ".join(f"{v:.2f}" for v in rms[:10]))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--all-at-once", action="store_true",
+                    help="also run the plant with every parameter off at once (about a minute)")
     args = ap.parse_args(argv)
     bench_update(args.repeats)
     bench_session(max(1, args.repeats // 2))
+    if args.all_at_once:
+        all_at_once()
 
 
 if __name__ == "__main__":

@@ -56,6 +56,12 @@ def per_trial(signals, port="rms"):
     return np.atleast_2d(signals[f"metrics.{port}"][done].T).T[:, 0]
 
 
+def first_below_2_degrees(rms):
+    """The (1-based) trial whose RMS error first falls below 2°, or None."""
+    below = np.asarray(rms) < 2.0
+    return int(np.argmax(below)) + 1 if below.any() else None
+
+
 def slower_muscle(scale):
     """The muscle's dominant time constant scaled by `scale` (its pole p → p^(1/scale)), the
     DC gain kept."""

@@ -18,8 +18,9 @@ _spec = importlib.util.spec_from_file_location("rehabflow_reach_plants",
 plants = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(plants)
 ELBOW, FES_GAIN, MUSCLE = plants.ELBOW, plants.FES_GAIN, plants.MUSCLE
-elbow_p_graph, fes_newton_graph, per_trial, slower_muscle = (plants.elbow_p_graph, plants.fes_newton_graph,
-                                                             plants.per_trial, plants.slower_muscle)
+elbow_p_graph, fes_newton_graph, per_trial, slower_muscle, first_below_2_degrees = (
+    plants.elbow_p_graph, plants.fes_newton_graph, plants.per_trial, plants.slower_muscle,
+    plants.first_below_2_degrees)
 
 BETA = (2.41e-8, -0.0294, 0.0023, -6.98e-6, 1.56e-8)
 
@@ -119,7 +120,7 @@ def test_both_ilcs_converge_with_every_plant_parameter_off_by_30_percent():
             plant = {name: base * scale}
             rms = per_trial(run_graph(elbow_p_graph(plant, trials=15), 150_000,
                                       taps=["metrics.rms", "metrics.done"]))
-            hit = int(np.argmax(rms < 2.0)) + 1 if np.any(rms < 2.0) else None
+            hit = first_below_2_degrees(rms)
             rows.append(("ilc_p", f"{name} ×{scale}", rms, hit))
             if hit is None or not np.all(np.diff(rms) < 1e-9):
                 failures.append(rows[-1])
@@ -128,20 +129,10 @@ def test_both_ilcs_converge_with_every_plant_parameter_off_by_30_percent():
             plant, muscle = newton_case(name, base, scale)
             rms = per_trial(run_graph(fes_newton_graph(plant, muscle, trials=10), 100_000,
                                       taps=["metrics.rms", "metrics.done"]))
-            hit = int(np.argmax(rms < 2.0)) + 1 if np.any(rms < 2.0) else None
+            hit = first_below_2_degrees(rms)
             rows.append(("ilc_newton", f"{name} ×{scale}", rms, hit))
             if hit is None:
                 failures.append(rows[-1])
-    # not asserted: every parameter off at once, in the two directions that hurt most (reported)
-    slow = {"inertia": 1.3, "damping": 0.7, "stiffness": 0.7, "gravity_gain": 0.7, "b_p": 0.7}
-    fast = {"inertia": 0.7, "damping": 1.3, "stiffness": 1.3, "gravity_gain": 1.3, "b_p": 1.3}
-    for label, scales in (("all at once: M+, B/K/g/gain−", slow), ("all at once: M−, B/K/g/gain+", fast)):
-        plant = {k: dict(ROBUST_P)[k] * v for k, v in scales.items()}
-        rms = per_trial(run_graph(elbow_p_graph(plant, trials=15), 150_000, taps=["metrics.rms", "metrics.done"]))
-        rows.append(("ilc_p", label, rms, int(np.argmax(rms < 2.0)) + 1 if np.any(rms < 2.0) else None))
-        plant = {k: dict(ROBUST_NEWTON)[k] * v for k, v in scales.items()}
-        rms = per_trial(run_graph(fes_newton_graph(plant, trials=10), 100_000, taps=["metrics.rms", "metrics.done"]))
-        rows.append(("ilc_newton", label, rms, int(np.argmax(rms < 2.0)) + 1 if np.any(rms < 2.0) else None))
     print("\nRobustness: the plant off by ±30% from what the ILC assumes (RMS error per trial, °)")
     print(f"{'ILC':<11} {'plant parameter':<30} {'trials to < 2°':>14}  RMS per trial")
     for ilc, case, rms, hit in rows:
