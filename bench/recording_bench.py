@@ -30,8 +30,8 @@ from pipeline.runtime import Session           # noqa: E402
 EMG = ROOT / "graphs" / "emg_intent.yaml"
 
 
-def timed_run(model, samples, out=None, taps=None):
-    session = Session(model, taps=taps)
+def timed_run(model, samples, out=None):
+    session = Session(model)
     listeners = [Recorder(out, model, {}, taps=session.taps)] if out else []
     start = time.perf_counter()
     session.run(samples, listeners=listeners, keep=False)
@@ -51,7 +51,6 @@ def overhead(graph, seconds, repeats, folder):
     print(f"   {model.name:<16} {seconds:>5g} s of signal, {len(model.signals())} signals: "
           f"run {p * 1e3:8.1f} ms, with --record {r * 1e3:8.1f} ms  -> {100 * (r / p - 1):+7.1f} %"
           f"   ({size / 1e6:.1f} MB)")
-    return p, r
 
 
 def paced(graph, seconds, folder):
@@ -86,7 +85,6 @@ def command(graph, repeats, folder):
     p, r = statistics.median(plain), statistics.median(recorded)
     print(f"   rehabflow run {graph.name} [--record]: {p:.2f} s without, {r:.2f} s with "
           f"-> {100 * (r / p - 1):+.1f} % (wall, process start to exit, median of {repeats})")
-    return p, r
 
 
 def replay_speed(minutes, folder):
@@ -108,7 +106,6 @@ def replay_speed(minutes, folder):
     print(f"   {minutes:g} min at {model.base_rate:g} Hz ({path.stat().st_size / 1e6:.1f} MB): load {t_load:.2f} s, "
           f"replay run {t_run:.3f} s = {simulated / t_run:,.0f}× real time, with loading "
           f"{simulated / (t_load + t_run):,.0f}× (target ≥ 500×); bit for bit: {same}")
-    return simulated / t_run, simulated / (t_load + t_run)
 
 
 def bytes_per_hour(folder, seconds=120):
