@@ -38,7 +38,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.model import load_model  # noqa: E402
+from pipeline.validation import load_model  # noqa: E402
 from pipeline.runtime import Session  # noqa: E402
 
 GRAPH = ROOT / "graphs" / "emg_intent.yaml"

@@ -39,7 +39,7 @@ from numba import njit
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.model import load_model  # noqa: E402
+from pipeline.validation import load_model  # noqa: E402
 from pipeline.runtime import Session  # noqa: E402
 
 GRAPH = ROOT / "bench" / "engine_20_blocks.yaml"
@@ -549,7 +549,7 @@ def mark(label):
 import numpy; mark("import numpy")
 import numba; mark("import numba")
 import click, pipeline.cli; mark("import click + pipeline.cli")
-from pipeline.model import load_model; from pipeline.runtime import Node; mark("import pipeline (model, runtime)")
+from pipeline.validation import load_model; from pipeline.runtime import Node; mark("import pipeline (model, runtime)")
 from pipeline.registry import load_library; load_library(); mark("import the block library (every blocks/ module)")
 model = load_model({graph!r}); mark("load + validate the graph")
 from pipeline.compiler import plan_node, load_kernel
@@ -627,13 +627,13 @@ def run_breakdown(cache: Path) -> dict:
 
 
 IMPORT_NAMES = ("numpy", "numba", "llvmlite.binding", "click", "yaml", "pipeline.cli",
-                "pipeline.model", "scipy", "scipy.signal")
+                "pipeline.validation", "scipy", "scipy.signal")
 
 
 def import_times(cache: Path) -> list:
     """`python -X importtime` of the run path's imports: cumulative time of each package where it
     is first imported (nested: numba's includes llvmlite's), and the block modules' own time."""
-    code = ("import pipeline.cli; from pipeline.model import load_model; "
+    code = ("import pipeline.cli; from pipeline.validation import load_model; "
             "from pipeline.runtime import Session; from pipeline.registry import load_library; "
             "load_library(); import scipy.signal")
     proc = subprocess.run([sys.executable, "-X", "importtime", "-c", code], cwd=ROOT,

@@ -135,7 +135,7 @@ def bench_update(repeats):
 
 
 def bench_session(repeats):
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.runtime import Session
     graph = ROOT / "graphs" / "reach_to_grasp.yaml"
     model = load_model(str(graph), set_args=["reach_max_trials=10", "metrics.threshold=1e-9"])

@@ -163,7 +163,7 @@ def chain_graph(nodes: int) -> dict:
 
 
 def _node_proc(graph, name, session, samples, speed, listen, connect, out):
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
     from pipeline.transport.plan import LiveOptions, RunPlan
     model = load_model(graph)
@@ -213,7 +213,7 @@ def run_chain(nodes: int, samples: int, speed):
 
 def in_process_chain(nodes: int, windows: int = 3000):
     """The same chain in one process: per window, the downstream kernels back to back."""
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.runtime import Session
     model = load_model(chain_graph(nodes))
     session = Session(model, taps=[])     # no taps: nothing batched that this loop would not drain
@@ -239,7 +239,7 @@ def pct(a, q):
 
 
 def _watcher(graph, session, endpoint, out):
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
     from pipeline.transport.plan import LiveOptions, RunPlan
     plan = RunPlan(load_model(graph), session, FRAME, 3_600_000, [], LiveOptions(1.0, deadline=0.05))
@@ -249,7 +249,7 @@ def _watcher(graph, session, endpoint, out):
 
 
 def _victim(graph, session, endpoint, out):
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
     from pipeline.transport.plan import LiveOptions, RunPlan
     plan = RunPlan(load_model(graph), session, FRAME, 3_600_000, [], LiveOptions(1.0, deadline=0.05))

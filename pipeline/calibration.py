@@ -222,7 +222,7 @@ def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
 
 
 def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str) -> Phase:
-    from .model import validate
+    from .validation import validate
     from .runtime import Session
     model = validate(flat)
     result = Session(model, taps=[envelope]).run(samples)

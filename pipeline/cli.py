@@ -69,7 +69,7 @@ def _graph_options(f):
 @click.argument("graphs", nargs=-1, required=True, type=click.Path())
 @_graph_options
 def validate(graphs, set_args, profile):
-    from .model import load_model
+    from .validation import load_model
     failed = 0
     for graph in graphs:
         try:
@@ -106,7 +106,7 @@ def validate(graphs, set_args, profile):
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
 def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
         in_process, over_zenoh, threads, quiet):
-    from .model import load_model
+    from .validation import load_model
     from .runtime import Session, resolve_signal
     if duration is not None and not duration > 0:
         raise UserError(f"--duration must be positive, got {duration}")
@@ -184,7 +184,7 @@ def parse_speed(text) -> float | None:
 def parse_change(text: str, model):
     """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
     from .errors import Loc
-    from .runtime import ParamChange
+    from .changes import ParamChange
     from .yamlsource import parse_value_text
     head, sep, value_text = text.partition("=")
     when, colon, target = head.partition(":")
@@ -533,7 +533,7 @@ def node(graph, node_name, session, connect, listen, mode, connect_timeout, dura
         from .transport.launcher import die_with_parent
         die_with_parent(parent)
     from .errors import did_you_mean, one_of
-    from .model import load_model
+    from .validation import load_model
     from .transport import sessions
     from .transport.config import free_port
     from .transport.keys import SESSION_ID

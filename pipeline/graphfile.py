@@ -3,7 +3,7 @@
 The result is a `FlatGraph`: every block with its namespaced name, type and parameter values
 (each with the file location it came from), and every wire between two block ports. It knows
 nothing of block types beyond telling a subsystem file from a registered type; ports, widths and
-rates are checked afterwards by `pipeline.model`.
+rates are checked afterwards by `pipeline.validation`.
 
 Format (see README "Graph files"):
 

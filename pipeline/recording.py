@@ -50,7 +50,9 @@ import numpy as np
 from .errors import Loc, UserError
 from .frames import (FORMAT_VERSION, HEADER_SIZE, FrameError, decode, encode, parse_signal_key,
                      signal_key)
-from .runtime import Listener, ParamChange
+from .changes import ParamChange
+from .runtime import Listener
+from .validation import plain_value, resolved_graph
 
 RECORDING_FORMAT = 1
 PROFILE = "rehabflow"
@@ -86,28 +88,6 @@ def default_path(graph_name: str, folder: str | Path = "recordings") -> Path:
         n += 1
         path = Path(folder) / f"{graph_name}-{stamp}-{n}.mcap"
     return path
-
-
-def resolved_graph(model) -> dict:
-    """The graph after expansion: every block with its type, rate and parameter values."""
-    blocks = {}
-    for name, info in model.blocks.items():
-        params = {p.name: _jsonable(getattr(info.inst.p, p.name)) for p in info.cls.params}
-        blocks[name] = {"type": info.cls.type, "rate": info.rate, "node": info.node, "params": params}
-    wires = [f"{c.src[0]}.{c.src[1]} -> {c.dst[0]}.{c.dst[1]}" for c in model.connections]
-    return {"graph": model.name, "rate": model.base_rate, "frame": model.frame,
-            "duration": model.duration, "blocks": blocks, "wires": wires,
-            "nodes": {n: list(b) for n, b in model.nodes.items()}, "order": list(model.order)}
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
 
 
 # --------------------------------------------------------------------------- the recorder
@@ -277,7 +257,7 @@ class Recorder(Listener):
     def _add_param(self, change: ParamChange) -> None:
         t = int(round(change.sample / self.model.base_rate * 1e9))
         body = {"sample": change.sample, "block": change.block, "param": change.param,
-                "value": _jsonable(change.value)}
+                "value": plain_value(change.value)}
         self._writer.add_message(self._params_channel, log_time=time.time_ns(), publish_time=t,
                                  data=json.dumps(body).encode(), sequence=0)
 

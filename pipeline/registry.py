@@ -46,7 +46,8 @@ def library_hash() -> str:
     global _library_hash
     if _library_hash is None:
         import blocks
-        from . import block, kernel_support
+        from . import block
+        from .compiler import kernel_support
         digest = hashlib.sha256()
         files = sorted(p for root in blocks.__path__ for p in Path(root).rglob("*.py"))
         for path in files + [Path(block.__file__), Path(kernel_support.__file__)]:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
 from .graphfile import FlatGraph, Value, load_graph
-from .model import Model, validate
+from .validation import Model, validate
 from .recording import Recording
 
 

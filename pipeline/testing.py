@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import load_model
+from .validation import load_model
 from .runtime import Session
 
 FRAMES = (1, 2, 3, 7, 13, 64, 1000003)   # 1, primes, and longer than any test run

@@ -15,9 +15,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from ..compiler import ahead_signals
 from ..errors import Loc, UserError
-from ..model import Model
+from ..validation import Model, ahead_signals, resolved_graph
 from ..runtime import Schedule, ticks
 
 CREDIT_WINDOWS = 64     # a producer runs at most this many windows ahead of its consumers
@@ -118,7 +117,6 @@ class RunPlan:
 
     # -- the hash every member compares --
     def _hash(self) -> str:
-        from ..recording import resolved_graph
         model = self.model
         body = {
             "graph": resolved_graph(model),

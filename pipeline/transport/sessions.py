@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..compiler import cache_dir
+from ..paths import cache_dir
 from ..errors import Loc, UserError
 
 

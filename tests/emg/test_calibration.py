@@ -12,7 +12,7 @@ from scipy.signal import butter, lfilter, sosfilt
 from pipeline.calibration import calibrate
 from pipeline.cli import main
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.runtime import Session
 
 ROOT = Path(__file__).resolve().parents[2]

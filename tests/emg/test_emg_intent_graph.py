@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.runtime import Session
 from pipeline.testing import frame_invariance, run_graph
 

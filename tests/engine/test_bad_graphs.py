@@ -9,7 +9,7 @@ Every tests/bad_graphs/NN_name.yaml starts with comment lines stating what the e
     # allowed: <text>    found in the first error's "allowed"
     # errors: N          how many errors (default 1: one mistake gives one error, no cascade)
 
-Each file is checked through pipeline.model.load_model and through the `rehabflow validate`
+Each file is checked through pipeline.validation.load_model and through the `rehabflow validate`
 command (exit status 1, the place printed, never a traceback).
 """
 import os
@@ -22,7 +22,7 @@ import pytest
 
 from pipeline.cli import main as cli_main
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 
 CATALOGUE = Path(__file__).resolve().parent.parent / "bad_graphs"
 FILES = sorted(CATALOGUE.glob("[0-9][0-9]_*.yaml"))

@@ -11,7 +11,7 @@ import pytest
 
 from pipeline.errors import UserError
 from pipeline.graphfile import load_graph, parse_overrides
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.yamlsource import Ref, Template, load_text, parse_plain_scalar
 
 

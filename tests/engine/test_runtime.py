@@ -9,7 +9,7 @@ import numpy as np
 
 import pytest
 
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.runtime import RunFailure, Session
 from pipeline.testing import run_graph
 
@@ -50,7 +50,7 @@ def test_an_exception_in_the_kernel_names_its_node_and_block():
 
 def test_second_run_loads_the_kernel_from_the_cache(tmp_path):
     env = dict(os.environ, REHABFLOW_CACHE_DIR=str(tmp_path / "cache"))
-    code = ("from pipeline.model import load_model; from pipeline.runtime import Session; "
+    code = ("from pipeline.validation import load_model; from pipeline.runtime import Session; "
             "s = Session(load_model('graphs/basics_demo.yaml')); "
             "print('CACHED' if s.startup['cached'] else 'COMPILED')")
     runs = [subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
@@ -104,7 +104,7 @@ def test_cli_user_mistakes_exit_1_without_traceback(tmp_path):
 
 
 def test_parameter_change_takes_effect_at_its_sample_whatever_the_frame():
-    from pipeline.runtime import ParamChange
+    from pipeline.changes import ParamChange
     g = {"graph": "chg", "rate": 100,
          "blocks": {"x": {"type": "constant", "value": 1.0}, "g": {"type": "gain", "gain": 2.0},
                     "lp": {"type": "butter_lowpass", "cutoff": 10.0}},
@@ -121,7 +121,7 @@ def test_parameter_change_takes_effect_at_its_sample_whatever_the_frame():
 
 def test_a_parameter_change_that_is_not_allowed_is_a_user_error():
     from pipeline.errors import UserError
-    from pipeline.runtime import ParamChange
+    from pipeline.changes import ParamChange
     g = {"graph": "chg", "rate": 100,
          "blocks": {"x": {"type": "constant", "value": 1.0},
                     "lp": {"type": "butter_lowpass", "cutoff": 10.0}},
@@ -139,7 +139,8 @@ def test_a_parameter_change_that_is_not_allowed_is_a_user_error():
 
 
 def test_schedule_cuts_frames_at_parameter_changes():
-    from pipeline.runtime import ParamChange, Schedule
+    from pipeline.changes import ParamChange
+    from pipeline.runtime import Schedule
     changes = [ParamChange(7, "g", "gain", 1.0), ParamChange(25, "g", "gain", 2.0),
                ParamChange(25, "g", "gain", 3.0), ParamChange(0, "g", "gain", 0.5)]
     windows = Schedule(30, 10, changes)       # frames of 10, cut at 7 and 25

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from pipeline.block import ParamTypeError
 from pipeline.cli import main as cli_main
-from pipeline.model import coerce_param
+from pipeline.validation import coerce_param
 from pipeline.registry import load_library
 from pipeline.schema import graph_schema
 from pipeline.yamlsource import load_file, load_text, plain_data

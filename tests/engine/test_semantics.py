@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import frame_invariance, run_graph
 
 

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import frame_invariance
 
 ROOT = Path(__file__).resolve().parents[2]

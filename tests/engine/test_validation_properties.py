@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 from pipeline.compiler import plan_node
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.registry import load_library
 from pipeline.yamlsource import load_text, plain_data
 

@@ -10,7 +10,7 @@ import yaml
 
 from pipeline.cli import main
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import frame_invariance, run_graph
 
 ROOT = Path(__file__).resolve().parents[2]

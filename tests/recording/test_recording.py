@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.recording import Recorder, diff, load, repair
 from pipeline.replay import plan_replay
-from pipeline.runtime import ParamChange, Session
+from pipeline.changes import ParamChange
+from pipeline.runtime import Session
 
 ROOT = Path(__file__).resolve().parents[2]
 

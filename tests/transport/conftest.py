@@ -73,7 +73,7 @@ def wait_for(predicate, timeout: float, step: float = 0.05):
 def run_threads(graph, samples, *, frame=None, taps=None, changes=(), speed=None, live=None,
                 set_args=None):
     """Run a graph over zenoh, every node in a thread with its own zenoh session; the Result."""
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.transport.launcher import run_over_zenoh
     model = load_model(graph, frame=frame, set_args=set_args)
     wanted = model.signals() if taps is None else taps

@@ -102,7 +102,7 @@ def test_a_node_with_another_graph_hash_is_refused_naming_both(tx, pair, tmp_pat
     assert work.returncode == 1
     err = work.stderr
     assert "node 'work' refused" in err and "node 'acq' runs graph hash" in err, err
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.transport.plan import RunPlan
     h1 = RunPlan(load_model(first), "bad2", 10, 200).hash
     h2 = RunPlan(load_model(second), "bad2", 10, 200).hash

@@ -4,7 +4,7 @@ without samples), parameter changes and a stop_simulation in one node."""
 import numpy as np
 import pytest
 
-from pipeline.runtime import ParamChange
+from pipeline.changes import ParamChange
 from pipeline.testing import run_graph
 
 RATE, SAMPLES = 1000, 700
@@ -63,7 +63,7 @@ def test_processes_give_the_same_bytes_as_threads_and_in_process(tx, reference, 
 
 def test_a_parameter_change_takes_effect_at_its_sample_in_every_node(tx):
     changes = [ParamChange(333, "g", "gain", -0.5), ParamChange(401, "acc", "gain", 0.25)]
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.runtime import Session
     expected = Session(load_model(feedforward(None), frame=9)).run(SAMPLES, changes=changes).signals
     result = tx.run_threads(feedforward(SPLITS[4]), SAMPLES, frame=9, changes=changes)

@@ -6,7 +6,7 @@ import signal
 import threading
 import time
 
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.transport.launcher import Launcher
 
 CHAIN = os.path.join(os.path.dirname(__file__), "graphs", "chain3.yaml")

@@ -3,7 +3,7 @@ least a frame (the error names the wire and the delay needed), and the live: pol
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 
 
 def loop(back: dict, nodes=True) -> dict:

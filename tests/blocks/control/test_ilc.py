@@ -7,7 +7,7 @@ from scipy.linalg import solve_triangular, toeplitz
 from scipy.signal import butter, cont2discrete, dlsim, lfilter, sosfiltfilt
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block, run_graph
 
 import importlib.util

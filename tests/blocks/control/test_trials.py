@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block
 
 E = np.random.default_rng(20).standard_normal(300)

@@ -5,7 +5,7 @@ import pytest
 from scipy.signal import lfilter
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block
 
 FS = 2000.0

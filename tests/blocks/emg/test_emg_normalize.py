@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block
 
 ENV = np.abs(np.random.default_rng(17).standard_normal((400, 2))) * 0.3

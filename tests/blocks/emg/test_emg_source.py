@@ -6,7 +6,7 @@ import pytest
 from scipy.signal import resample_poly
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, frame_invariance, run_block, run_graph
 
 FS = 2000.0

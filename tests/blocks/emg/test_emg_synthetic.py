@@ -6,7 +6,7 @@ import pytest
 from scipy.signal import welch
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block
 
 FS = 2000.0

@@ -9,7 +9,7 @@ N = 120
 
 
 def _recording() -> str:
-    from pipeline.model import load_model
+    from pipeline.validation import load_model
     from pipeline.recording import Recorder
     from pipeline.runtime import Session
     path = Path(tempfile.mkdtemp(prefix="rehabflow-examples-")) / "noise.mcap"

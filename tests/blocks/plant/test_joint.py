@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from scipy.signal import cont2discrete, dlsim
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block
 
 FS = 1000.0

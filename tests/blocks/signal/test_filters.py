@@ -4,7 +4,7 @@ import pytest
 from scipy.signal import butter, sosfilt
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block, run_graph
 
 FS = 1000.0

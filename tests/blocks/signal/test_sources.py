@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.model import load_model
+from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block, run_graph
 
 FS = 1000.0

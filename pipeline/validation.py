@@ -12,10 +12,13 @@ direct-feedthrough dependencies, ties broken by declaration order.
 from __future__ import annotations
 
 import heapq
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
+
+import numpy as np
 
 from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
@@ -649,19 +652,19 @@ def _nodes(flat, blocks, order, driver, connections, errors) -> dict:
         a, b = blocks[c.src[0]].node, blocks[c.dst[0]].node
         if a != b and a in deps and b in deps:    # (a block in no node is reported already)
             crossing.setdefault((a, b), []).append(c)
-            if not _sent_ahead(flat, blocks[c.src[0]]):
+            if not sends_ahead(blocks[c.src[0]], flat.rate, flat.frame):
                 deps[a].add(b)
     names = list(nodes)
     for cycle in _cycles(deps, names):
         path = " → ".join(cycle + [cycle[0]])
         wires = [c for pair in zip(cycle, cycle[1:] + cycle[:1]) for c in crossing[pair]
-                 if not _sent_ahead(flat, blocks[c.src[0]])]
+                 if not sends_ahead(blocks[c.src[0]], flat.rate, flat.frame)]
         back = wires[-1]                          # the wire that closes the loop
         short = [blocks[c.src[0]] for c in wires if "ahead" in blocks[c.src[0]].cls.functions()]
         notes = [f"'{'.'.join(c.src)}' ({blocks[c.src[0]].node}) → '{'.'.join(c.dst)}' "
                  f"({blocks[c.dst[0]].node}) at {c.loc}" for c in wires]
         notes += [f"the delay '{d.name}' knows {d.inst.lookahead()} samples ahead; a frame is "
-                  f"{_frame_rows(flat, d)} of its samples" for d in short]
+                  f"{frame_rows(flat.rate, flat.frame, d.rate)} of its samples" for d in short]
         errors.add(f"feedback between nodes {path} without a frame of delay: wire "
                    f"'{'.'.join(back.src)}' → '{'.'.join(back.dst)}' closes the loop", back.loc,
                    block=back.dst[0], port=back.dst[1], notes=notes,
@@ -671,14 +674,53 @@ def _nodes(flat, blocks, order, driver, connections, errors) -> dict:
     return nodes
 
 
-def _frame_rows(flat, info) -> int:
-    """A frame's samples at the block's own rate."""
-    ratio = 1 if info.rate is None else int(round(flat.rate / info.rate))
-    return -(-flat.frame // ratio)
+def frame_rows(base_rate: float, frame: int, rate: float | None) -> int:
+    """A frame's samples at a block's own rate (rate None: rate-free, the base rate)."""
+    ratio = 1 if rate is None else int(round(base_rate / rate))
+    return -(-frame // ratio)
 
 
-def _sent_ahead(flat, info) -> bool:
-    """Does this block know its next frame from its state (a delay of at least a frame)?"""
+def sends_ahead(info: BlockInfo, base_rate: float, frame: int) -> bool:
+    """The one rule for signals sent a frame ahead: a block that knows at least a frame of its
+    future output from its state alone (a delay of N ≥ frame samples, `lookahead()` with an
+    `ahead` function) can send its next frame before it is computed. That is what lets a
+    feedback loop cross nodes (validation accepts the loop; the compiler writes the next frame;
+    the runtime and the transport deliver it first)."""
     if "ahead" not in info.cls.functions():
         return False
-    return info.inst.lookahead() >= _frame_rows(flat, info)
+    return info.inst.lookahead() >= frame_rows(base_rate, frame, info.rate)
+
+
+def ahead_signals(model: Model, frame: int) -> set:
+    """The signals between nodes sent one frame ahead (`sends_ahead`) with this frame."""
+    out = set()
+    for (dst, _), src in model.driver.items():
+        producer = model.blocks[src[0]]
+        if producer.node != model.blocks[dst].node and sends_ahead(producer, model.base_rate, frame):
+            out.add(src)
+    return out
+
+
+# ------------------------------------------------------------------- the resolved graph
+def resolved_graph(model: Model) -> dict:
+    """The graph after expansion: every block with its type, rate and parameter values (what a
+    recording stores as resolved.yaml, and what a session's hash covers)."""
+    blocks = {}
+    for name, info in model.blocks.items():
+        params = {p.name: plain_value(getattr(info.inst.p, p.name)) for p in info.cls.params}
+        blocks[name] = {"type": info.cls.type, "rate": info.rate, "node": info.node, "params": params}
+    wires = [f"{c.src[0]}.{c.src[1]} -> {c.dst[0]}.{c.dst[1]}" for c in model.connections]
+    return {"graph": model.name, "rate": model.base_rate, "frame": model.frame,
+            "duration": model.duration, "blocks": blocks, "wires": wires,
+            "nodes": {n: list(b) for n, b in model.nodes.items()}, "order": list(model.order)}
+
+
+def plain_value(value):
+    """A parameter value as JSON/YAML can hold it (arrays as lists, inf and NaN as text)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value

@@ -1,0 +1,54 @@
+"""The kernel cache: generated sources written under a name derived from their content (which
+includes a hash of every block's source code) and imported, so numba's own on-disk cache lets an
+unchanged graph start without compiling.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..paths import cache_dir
+
+@dataclass
+class Kernel:
+    function: object
+    path: Path
+    cached: bool          # loaded from numba's on-disk cache, no compilation
+    seconds: float        # time to load or compile
+
+
+def kernel_signature():
+    from numba import types
+    return types.int64(types.Array(types.uint8, 1, "C"), types.int64, types.int64)   # (M, k0, n)
+
+
+def load_kernel(source: str) -> Kernel:
+    """Import (and compile, unless numba's cache has it) the kernel for this source."""
+    digest = hashlib.sha256(f"{sys.version}\n{source}".encode()).hexdigest()[:20]
+    directory = cache_dir() / "kernels"
+    directory.mkdir(parents=True, exist_ok=True)
+    name = f"rf_kernel_{digest}"
+    path = directory / f"{name}.py"
+    if not path.exists():
+        # write once, atomically: rewriting would change the mtime numba's cache checks
+        tmp = directory / f".{name}.{os.getpid()}.tmp"
+        tmp.write_text(source, encoding="utf-8")
+        os.replace(tmp, path)
+    module = sys.modules.get(name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    fn = module.kernel
+    start = time.perf_counter()
+    if not fn.overloads:
+        fn.compile(kernel_signature())
+    seconds = time.perf_counter() - start
+    cached = sum(fn.stats.cache_hits.values()) > 0 if hasattr(fn, "stats") else False
+    return Kernel(fn, path, cached, seconds)

@@ -1,0 +1,124 @@
+"""The kernel's source code: a prologue that carves named views out of the pools, then a
+loop over the frame's samples that, at each sample k, copies inputs arriving at their ticks,
+runs every block's output function in sorted order (slower blocks on their ticks: Simulink
+single-tasking multirate), then every update function, then copies outgoing signals into their
+frames.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..block import port_arg
+from ..registry import library_hash
+
+if TYPE_CHECKING:
+    from .plan import NodePlan
+
+KERNEL_FORMAT = 4   # bump when the generated code's conventions change
+
+
+def generate_source(plan: NodePlan) -> str:
+    model = plan.model
+    lines = [f"# rehabflow kernel, node '{plan.node}' of graph '{model.name}' (generated: do not edit)",
+             f"# format {KERNEL_FORMAT}; numba {_numba_version()}; block sources:"]
+    types = {}
+    for info in plan.blocks:
+        types.setdefault(info.cls, f"T{len(types)}")
+    lines.append(f"# block library {library_hash()}")
+    for cls, alias in types.items():
+        lines.append(f"#   {cls.type} {cls.__module__} {cls.source_hash()}")
+    lines += ["import numpy as np", "from numba import njit",
+              "from pipeline.compiler.kernel_support import pool_bytes, pool_view"]
+    for cls, alias in types.items():
+        lines.append(f"from {cls.__module__} import {cls.__name__} as {alias}")
+        for fn in cls.functions():
+            lines.append(f"{alias}_{fn} = {alias}.{fn}")
+    lines += ["", "", "@njit(cache=True, error_model='numpy', nogil=True, boundscheck=False)",
+              "def kernel(M, k0, n):"]
+    lines += plan.layout.block_prologue()
+    lines += [plan.layout.prologue_line(e) for e in plan.layout.entries.values()]
+    ports = plan.inputs + plan.outputs
+    # frame counters live in locals (registers) and are stored for the runtime on return
+    lines += [f"    c{p.counter} = counters[{p.counter}]" if p.batched else f"    c{p.counter} = 0"
+              for p in ports]
+    store = [f"counters[{p.counter}] = c{p.counter}" for p in ports]
+    lines.append("    for i in range(n):")
+    lines.append("        k = k0 + i")
+    body = []
+    for port in plan.inputs:
+        body += _tick(port.ratio, [
+            f"for j in range({port.width}):",
+            f"    {plan.signal_vars[port.signal]}[j] = {port.frame_var}[c{port.counter}, j]",
+            f"c{port.counter} += 1"])
+    uses_stop = False
+    for phase in ("output", "update"):
+        for bi, info in enumerate(plan.blocks):
+            fns = info.cls.functions()
+            fn = "step" if (phase == "output" and "step" in fns) else phase
+            if fn not in fns:
+                continue
+            args = [_arg(plan, bi, info, name) for name in fns[fn]]
+            uses_stop |= "stop" in fns[fn]
+            call = f"{types[info.cls]}_{fn}({', '.join(args)})"
+            # which block failed is recorded only before functions that can raise at all
+            attribution = [f"current[0] = {bi}"] if fn in info.cls.raising_functions() else []
+            body += _tick(model.ratio(info.name), attribution + [call])
+    for port in plan.outputs:
+        copy = [f"for j in range({port.width}):",
+                f"    {port.frame_var}[c{port.counter}, j] = {plan.signal_vars[port.signal]}[j]",
+                f"c{port.counter} += 1"]
+        if port.batched:   # never past the end, even if a caller forgets to drain the batch
+            copy = [f"if c{port.counter} < {port.frame_var}.shape[0]:"] + ["    " + line for line in copy]
+        body += _tick(port.ratio, copy)
+    plan.uses_stop = uses_stop
+    if uses_stop:
+        body += ["if stop[0] != 0:"] + ["    " + line for line in store] + ["    return i + 1"]
+    lines += ["        " + line for line in body]
+    index = {info.name: bi for bi, info in enumerate(plan.blocks)}
+    for port in plan.ahead:       # the next frame of delays feeding other nodes, from their state
+        info = model.blocks[port.signal[0]]
+        bi = index[info.name]
+        args = [port.frame_var if name == port_arg(port.signal[1], False) else _arg(plan, bi, info, name)
+                for name in info.cls.functions()["ahead"]]
+        lines.append(f"    {types[info.cls]}_ahead({', '.join(args)})")
+    lines += ["    " + line for line in store]
+    lines += ["    return n", ""]
+    return "\n".join(lines)
+
+
+def _tick(ratio: int, statements: list[str]) -> list[str]:
+    if ratio == 1:
+        return statements
+    return [f"if k % {ratio} == 0:"] + ["    " + s for s in statements]
+
+
+def _arg(plan: NodePlan, bi: int, info, name: str) -> str:
+    ratio = plan.model.ratio(info.name)
+    if name == "k":
+        return "k" if ratio == 1 else f"k // {ratio}"
+    if name == "stop":
+        return "stop"
+    grouped = [p for p in info.inputs if p.group == name]
+    if grouped:
+        items = [plan.signal_vars[plan.model.driver[(info.name, p.name)]] for p in grouped]
+        return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+    grouped_out = [o for o in info.outputs if o.group == name]
+    if grouped_out:
+        items = [plan.signal_vars[(info.name, o.name)] for o in grouped_out]
+        return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+    for p in info.inputs:
+        if port_arg(p.name, True) == name and not p.group:
+            return plan.signal_vars[plan.model.driver[(info.name, p.name)]]
+    for o in info.outputs:
+        if port_arg(o.name, False) == name:
+            return plan.signal_vars[(info.name, o.name)]
+    var = plan.block_vars[info.name].get(name)
+    if var is None:
+        raise TypeError(f"block type {info.cls.type}: its functions take '{name}', which is no port, "
+                        "no entry of data()/state(), nor k/stop")
+    return var
+
+
+def _numba_version() -> str:
+    import numba
+    return numba.__version__

@@ -1,0 +1,215 @@
+"""A session in one process: every node of a model, run frame by frame as fast as possible
+(or paced), each input frame copied from the node that produced it.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..changes import ParamChange
+from ..compiler import load_kernel, plan_node
+from ..errors import Loc, UserError, did_you_mean, one_of
+from ..validation import Model, ahead_signals
+from .listener import Result, _Collector
+from .node import Node, RunFailure
+from .schedule import Schedule, ticks
+
+
+class Session:
+    """All nodes of a model in one process, run as fast as possible (or paced)."""
+
+    #: listeners get the tapped signals in batches of about this much sample-clock time: the
+    #: kernel appends them to its output arrays, so a frame costs no Python work per tap
+    batch_seconds = 0.25
+
+    def __init__(self, model: Model, taps: list | None = None, frame: int | None = None):
+        """taps: the signals ("block.port" or (block, port)) listeners see; None = every output."""
+        self.model = model
+        self.frame = int(frame or model.frame)
+        self.taps = self._taps(taps)
+        self.batch_samples = max(self.frame, int(round(self.batch_seconds * model.base_rate)))
+        consumed_elsewhere = {
+            src for (dst, _), src in model.driver.items()
+            if model.blocks[src[0]].node != model.blocks[dst].node}
+        self.ahead = ahead_signals(model, self.frame)
+        self.nodes: dict[str, Node] = {}
+        self.startup = {"compile_seconds": 0.0, "cached": True}
+        for node in self._node_order():
+            outputs = [s for s in model.signals()
+                       if model.blocks[s[0]].node == node and (s in consumed_elsewhere or s in self.taps)]
+            ahead = [s for s in outputs if s in self.ahead]
+            batched = [s for s in outputs if s in self.taps and s not in consumed_elsewhere]
+            plan = plan_node(model, node, outputs, self.frame, ahead, batched, self.batch_samples)
+            kernel = load_kernel(plan.source)
+            self.startup["compile_seconds"] += kernel.seconds
+            self.startup["cached"] &= kernel.cached
+            self.nodes[node] = Node(plan, kernel)
+        self._producer = {p.signal: (node, p) for node in self.nodes.values() for p in node.outputs}
+        self._ahead_producer = {p.signal: (node, p) for node in self.nodes.values() for p in node.plan.ahead}
+
+    def _taps(self, taps) -> list[tuple]:
+        if taps is None:
+            return self.model.signals()
+        return [resolve_signal(self.model, tap, "--tap") for tap in taps]
+
+    def _node_order(self) -> list[str]:
+        model = self.model
+        deps = {n: set() for n in model.nodes}
+        for (dst, _), src in model.driver.items():
+            a, b = model.blocks[src[0]].node, model.blocks[dst].node
+            if a != b and src not in self.ahead:     # a frame ahead: no need to wait for it
+                deps[b].add(a)
+        order, done = [], set()
+        while len(order) < len(deps):
+            ready = [n for n in deps if n not in done and deps[n] <= done]
+            if not ready:
+                raise AssertionError("node cycle survived validation")
+            order.append(ready[0])
+            done.add(ready[0])
+        return order
+
+    def node_of(self, block: str) -> Node:
+        return self.nodes[self.model.blocks[block].node]
+
+    def reset(self) -> None:
+        for node in self.nodes.values():
+            node.reset()
+
+    def run(self, samples: int, listeners=(), keep: bool = True, speed: float | None = None,
+            changes=()) -> Result:
+        """Run base-rate samples 0 … samples-1.
+
+        listeners see every tapped frame; keep=True also collects them into Result.signals.
+        speed paces the run at that multiple of real time (None: as fast as possible).
+        changes: ParamChange values applied exactly at their sample (frames are split there).
+        """
+        self.reset()
+        for change in changes:
+            self.check_change(change)
+        collector = _Collector(self.taps) if keep else None
+        listeners = list(listeners) + ([collector] if collector else [])
+        for listener in listeners:
+            listener.begin(self)
+        for node in self.nodes.values():
+            node.open()
+        result = None
+        try:
+            k0, stopped, seconds = self._loop(samples, listeners, speed, sorted(changes, key=lambda c: c.sample))
+            result = self._result(collector, k0, seconds, stopped)
+        finally:
+            for node in self.nodes.values():
+                node.close()
+            for listener in listeners:
+                listener.end(result)
+        return result
+
+    def check_change(self, change: ParamChange) -> None:
+        self.node_of(change.block).check_param(change.block, change.param, change.value)
+
+    def _loop(self, samples, listeners, speed, changes):
+        reached = batch_start = 0          # base samples run so far; the batch's first one
+        stopped = False
+        start = time.perf_counter()
+        pending = list(changes)
+        taps = [(sig,) + self._producer[sig] for sig in self.taps]
+        per_frame = [(sig, node, port) for sig, node, port in taps if not port.batched]
+        held = {sig: [] for sig, _, _ in per_frame}
+        stoppable = [node for node in self.nodes.values() if node.plan.uses_stop]
+        steps = [(node, node.stepper()) for node in self.nodes.values()]
+        for node in self.nodes.values():
+            if node.plan.ahead:
+                node.step(0, 0)      # the first frame of each delay sent ahead: its initial state
+        for k0, n in Schedule(samples, self.frame, changes):
+            while pending and pending[0].sample <= k0:
+                change = pending.pop(0)
+                self.node_of(change.block).set_param(change.block, change.param, change.value)
+                for listener in listeners:
+                    listener.param_change(change)
+            if k0 + n - batch_start > self.batch_samples and k0 > batch_start:
+                self._deliver(batch_start, k0, taps, held, listeners)
+                batch_start = k0
+            done = n
+            for node in self.nodes.values():     # frames sent ahead, before anyone overwrites them
+                for port in node.remote_inputs:
+                    if port.signal in self._ahead_producer:
+                        producer, out = self._ahead_producer[port.signal]
+                        rows = ticks(k0, n, out.ratio)
+                        node.input_frame(port)[:rows] = producer.ahead_frame(out, rows)
+            for node, run_frame in steps:
+                for port in node.remote_inputs:
+                    if port.signal not in self._ahead_producer:
+                        producer, out = self._producer[port.signal]
+                        got = producer.output_frame(out)
+                        node.input_frame(port)[: len(got)] = got
+                try:
+                    done = min(done, run_frame(k0, done))
+                except (RunFailure, UserError):
+                    raise
+                except Exception as exc:     # a block raised inside the kernel
+                    raise node.failure(exc) from exc
+            for sig, node, port in per_frame:
+                held[sig].append(node.output_frame(port)[: ticks(k0, done, port.ratio)].copy())
+            reached = k0 + done
+            if any(node.stop_requested for node in stoppable):
+                stopped = True
+                break
+            if speed:
+                lag = start + reached / self.model.base_rate / speed - time.perf_counter()
+                if lag > 0:
+                    time.sleep(lag)
+        self._deliver(batch_start, reached, taps, held, listeners)
+        return reached, stopped, time.perf_counter() - start
+
+    def _deliver(self, first: int, end: int, taps, held, listeners) -> None:
+        """Hand the samples of base samples first … end-1 to the listeners."""
+        if end <= first:
+            return
+        frames = {}
+        for sig, node, port in taps:
+            if port.batched:
+                rows = node.drain(port)[: ticks(first, end - first, port.ratio)]
+            else:
+                parts = held[sig]
+                rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
+                parts.clear()
+            frames[sig] = (-(-first // port.ratio), rows)
+        for listener in listeners:
+            listener.frame(first, end - first, frames)
+
+    def _result(self, collector, k0, seconds, stopped) -> Result:
+        signals, rates = {}, {}
+        for sig in self.taps:
+            name = f"{sig[0]}.{sig[1]}"
+            rates[name] = self.model.signal_rate(sig)
+            if collector is None:
+                continue
+            block = self.model.blocks[sig[0]]
+            width, dtype = block.out_widths[sig[1]], block.out_dtypes[sig[1]]
+            parts = collector.chunks[sig]
+            data = np.concatenate(parts) if parts else np.zeros((0, width), dtype)
+            signals[name] = data[:, 0] if width == 1 else data
+        return Result(self.model, signals, rates, k0, seconds, stopped, dict(self.startup))
+
+
+def resolve_signal(model: Model, name, option: str) -> tuple:
+    """("block", "port") for "block.port" (or a tuple), or a UserError naming what exists."""
+    sig = tuple(name.rsplit(".", 1)) if isinstance(name, str) else tuple(name)
+    signals = model.signals()
+    if sig not in signals:
+        names = [f"{b}.{p}" for b, p in signals]
+        raise UserError(f"{option} {name if isinstance(name, str) else '.'.join(name)}: no such block output",
+                        loc=Loc(option), allowed=one_of(names), hint=did_you_mean(str(name), names))
+    return sig
+
+
+def run_model(model: Model, duration: float | None = None, samples: int | None = None,
+              taps=None, frame: int | None = None) -> Result:
+    if samples is None:
+        seconds = duration if duration is not None else model.duration
+        if seconds is None:
+            raise UserError("no duration: give --duration SECONDS or 'duration:' in the graph",
+                            loc=Loc(model.file))
+        samples = int(round(seconds * model.base_rate))
+    session = Session(model, taps=taps, frame=frame)
+    return session.run(samples)
