@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import Diagnostics, Loc, UserError, one_of
-from .graphfile import FlatGraph, Value, load_graph
+from .graphfile import FlatGraph, load_graph
 
 REST_KEY, MAX_KEY = "emg_rest", "emg_max"
 RECORDING_SUFFIXES = (".npz", ".npy", ".csv")
@@ -117,11 +117,12 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
         for name, source, level in (("rest", rest, "rest"), ("maximum", maximum, "max")):
             flat = _load(graph, profile, set_args)
             envelope = _envelope_signal(flat)
-            _prepare(flat, with_stim)
+            flat = _prepare(flat, with_stim)
             if source is None:
-                samples, described = _synthetic_phase(flat, level, seconds)
+                flat, samples, described = _synthetic_phase(flat, level, seconds)
             else:
-                samples, described = _recorded_phase(flat, Path(source), fs, resample, signal, Path(scratch))
+                flat, samples, described = _recorded_phase(flat, Path(source), fs, resample, signal,
+                                                           Path(scratch))
             phases.append(_measure(flat, envelope, samples, settle, name, described))
     result = Calibration(profile, ".".join(envelope), phases[0], phases[1])
     _check_plausible(result, min_ratio)
@@ -165,32 +166,28 @@ def _envelope_signal(flat: FlatGraph) -> tuple[str, str]:
     raise UserError(f"{flat.file}: '{normalize}' has no input wired", loc=Loc(flat.file))
 
 
-def _set(flat: FlatGraph, block: str, **params) -> None:
-    where = Loc("calibration")
-    for key, value in params.items():
-        flat.blocks[block].params[key] = Value(value, where)
-
-
-def _prepare(flat: FlatGraph, with_stim: bool) -> None:
+def _prepare(flat: FlatGraph, with_stim: bool) -> FlatGraph:
     # α itself is not measured: neutral values keep a profile with bad old values loadable
-    _set(flat, _only(flat, "emg_normalize", "its input is the envelope"), rest=0.0, max=1.0)
+    flat = flat.with_params(_only(flat, "emg_normalize", "its input is the envelope"), "calibration",
+                            rest=0.0, max=1.0)
     if not with_stim:
         for law in _of_type(flat, "stim_intensity_law"):
-            _set(flat, law, k1=0.0, k2=0.0)
+            flat = flat.with_params(law, "calibration", k1=0.0, k2=0.0)
+    return flat
 
 
-def _synthetic_phase(flat: FlatGraph, level: str, seconds: float) -> tuple[int, str]:
+def _synthetic_phase(flat: FlatGraph, level: str, seconds: float) -> tuple[FlatGraph, int, str]:
     subjects = _of_type(flat, "emg_synthetic")
     if len(subjects) != 1:
         raise UserError(f"{flat.file}: without recordings the graph's synthetic subject performs the "
                         f"phases, but the graph has {len(subjects) or 'no'} emg_synthetic blocks",
                         loc=Loc(flat.file), hint="give the phases as recordings: --rest FILE --max FILE")
-    _set(flat, subjects[0], activation=[{level: float(seconds)}], repeat=False)
+    flat = flat.with_params(subjects[0], "calibration", activation=[{level: float(seconds)}], repeat=False)
     what = "at rest" if level == "rest" else "in maximum contraction"
-    return int(round(seconds * flat.rate)), f"synthetic subject '{subjects[0]}' {what}"
+    return flat, int(round(seconds * flat.rate)), f"synthetic subject '{subjects[0]}' {what}"
 
 
-def _recorded_phase(flat, path: Path, fs, resample, signal, scratch: Path) -> tuple[int, str]:
+def _recorded_phase(flat, path: Path, fs, resample, signal, scratch: Path) -> tuple[FlatGraph, int, str]:
     source = _only(flat, "emg_source", "the recording replaces its EMG")
     described = f"recording {path}"
     if path.suffix.lower() == ".mcap":
@@ -201,10 +198,9 @@ def _recorded_phase(flat, path: Path, fs, resample, signal, scratch: Path) -> tu
     params = {"backend": "file", "file": str(path), "after_end": "stop", "resample": bool(resample)}
     if fs:
         params["fs"] = float(fs)
-    _set(flat, source, **params)
-    flat.wires = [w for w in flat.wires if w.dst.block != source]   # its analogue input goes
+    flat = flat.with_params(source, "calibration", **params).without_inputs(source)  # its analogue input goes
     # the file backend ends the run at the recording's last sample: run "up to a day"
-    return int(DAY * flat.rate), described
+    return flat, int(DAY * flat.rate), described
 
 
 def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:

@@ -21,6 +21,7 @@ Inside a subsystem file its input and output port names are used in `wires` like
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -114,6 +115,40 @@ class FlatGraph:
     #: (an unknown block, a bad element): validation does not call these inputs unconnected
     dangling: list = field(default_factory=list)
     live: dict | None = None          # the live: mapping, checked (keys of LIVE_KEYS)
+
+    # -- editing before validation: every edit returns a new graph, this one stays as read --
+    # Replay and calibration change a graph as read from its files (a block's parameters, a
+    # source replaced by a recording, a source's wires cut) and then validate the result; the
+    # graph they started from, and any model validated from it, never change.
+    def with_frame(self, frame: int) -> "FlatGraph":
+        """A copy that runs in frames of `frame` samples."""
+        return dataclasses.replace(self, frame=int(frame))
+
+    def with_params(self, block: str, where: str, **values) -> "FlatGraph":
+        """A copy in which `block` has these parameter values (others kept); `where` says who
+        set them, in any error a value causes (e.g. "calibration")."""
+        fb = self.blocks[block]
+        params = dict(fb.params)
+        params.update({key: Value(value, Loc(where)) for key, value in values.items()})
+        return self._with_block(dataclasses.replace(fb, params=params))
+
+    def with_block_replaced(self, block: str, type_name: str, params: dict, rate, where: str) -> "FlatGraph":
+        """A copy in which `block` is a block of another type, with only these parameters and
+        this rate (Hz), keeping its name, place and wires."""
+        fb = self.blocks[block]
+        loc = Loc(where)
+        replaced = dataclasses.replace(fb, type=type_name, params={k: Value(v, loc) for k, v in params.items()},
+                                       key_locs={}, rate=Value(rate, loc))
+        return self._with_block(replaced)
+
+    def without_inputs(self, block: str) -> "FlatGraph":
+        """A copy in which nothing is wired into `block` (a source fed from elsewhere now)."""
+        return dataclasses.replace(self, wires=[w for w in self.wires if w.dst.block != block])
+
+    def _with_block(self, fb: FlatBlock) -> "FlatGraph":
+        blocks = dict(self.blocks)
+        blocks[fb.name] = fb
+        return dataclasses.replace(self, blocks=blocks)
 
 
 @dataclass

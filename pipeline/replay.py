@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
-from .graphfile import FlatGraph, Value, load_graph
+from .graphfile import FlatGraph, load_graph
 from .validation import Model, validate
 from .recording import Recording
 
@@ -61,14 +61,13 @@ def plan_replay(rec: Recording, graph=None, maps=(), set_args=(), frame=None) ->
     errors = Diagnostics()
     flat = load_graph(source, set_args=sets, profile=profile, is_type=lambda t: t in types, errors=errors)
     if frame is not None:
-        flat.frame = int(frame)
+        flat = flat.with_frame(frame)
     elif options.get("frame"):
-        flat.frame = int(options["frame"])
+        flat = flat.with_frame(options["frame"])
     original = validate(flat, errors)      # the graph as written must be valid before substitution
     substitutions = _substitutions(rec, original, maps)
     _check_compatible(rec, original, substitutions)
-    flat_sub = _substitute(flat, rec, original, substitutions)
-    model = validate(flat_sub)
+    model = validate(_substitute(flat, rec, original, substitutions))
     samples = int(rec.metadata.get("rehabflow.end", {}).get("samples") or round(rec.duration * rec.base_rate))
     label = f"the recorded graph {rec.info.get('graph_file')}" if unchanged else str(graph)
     return ReplayPlan(model, substitutions, samples, label, unchanged)
@@ -135,14 +134,12 @@ def _check_compatible(rec: Recording, model: Model, subs: dict) -> None:
 
 
 def _substitute(flat: FlatGraph, rec: Recording, model: Model, subs: dict) -> FlatGraph:
-    # a substituted block's inputs (e.g. the stimulation that made its artifacts) are recorded
-    # in its outputs already: the wires into it go
-    flat.wires = [w for w in flat.wires if w.dst.block not in subs]
+    """The graph with each substituted block replaced by a recorded_signal playing its recorded
+    outputs. Its inputs (e.g. the stimulation that made its artifacts) are recorded in those
+    outputs already: the wires into it go."""
     for block, ports in subs.items():
-        fb = flat.blocks[block]
         rate = model.blocks[block].rate
-        fb.type = "recorded_signal"
-        fb.params = {"recording": Value(rec.path, fb.loc), "signals": Value(dict(ports), fb.loc)}
-        fb.key_locs = {}
-        fb.rate = Value(rate if rate is not None else model.base_rate, fb.loc)
+        flat = flat.without_inputs(block).with_block_replaced(
+            block, "recorded_signal", {"recording": rec.path, "signals": dict(ports)},
+            rate if rate is not None else model.base_rate, where=f"replay of {rec.path}")
     return flat

@@ -104,7 +104,7 @@ def load_model(source, *, set_args=None, profile=None, frame=None, variables=Non
     flat = load_graph(source, set_args=set_args, profile=profile, variables=variables, is_type=is_type,
                       errors=errors)
     if frame is not None:
-        flat.frame = int(frame)
+        flat = flat.with_frame(frame)
     return validate(flat, errors)
 
 
