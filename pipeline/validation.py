@@ -115,10 +115,10 @@ def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
     connections, driver, tried = _connect(flat, blocks, errors)
     _check_unconnected(blocks, driver, tried, errors)
     unsure = _undetermined(blocks, driver)
-    _widths(blocks, driver, connections, unsure, errors)
+    refused = _widths(blocks, driver, connections, unsure, errors)
     _dtypes(blocks, driver, connections, unsure, errors)
     _rates(flat, blocks, driver, connections, errors)
-    _block_checks(flat, blocks, driver, unsure, errors)
+    _block_checks(flat, blocks, driver, unsure | refused, errors)
     order = _sorted_order(blocks, driver, connections, errors)
     nodes = _nodes(flat, blocks, order, driver, connections, errors)
     errors.sort(flat.files)
@@ -355,18 +355,23 @@ def _known_input(driver, unsure, block: str, port: str) -> bool:
 
 
 # ------------------------------------------------------------------- widths, dtypes
-def _widths(blocks, driver, connections, unsure, errors):
+def _widths(blocks, driver, connections, unsure, errors) -> set:
+    """Every signal's width, propagated from the blocks' rules; returns the blocks whose
+    output_widths() refused their parameters (reported once, and left out of check())."""
+    refused = set()
     for info in blocks.values():
         info.out_widths = {o.name: None for o in info.outputs}
     for _ in range(len(blocks) + 2):
         changed = False
         for info in blocks.values():
             in_w = {p.name: _driver_attr(blocks, driver, info, p.name, "out_widths") for p in info.inputs}
-            try:
-                out_w = info.inst.output_widths(in_w)
-            except ParamError as exc:
-                _param_error(errors, info.flat, info.cls, exc)
-                out_w = {}
+            out_w = {}
+            if info.name not in refused:
+                try:
+                    out_w = info.inst.output_widths(in_w)
+                except ParamError as exc:      # one problem, one message: not once per pass
+                    _param_error(errors, info.flat, info.cls, exc)
+                    refused.add(info.name)
             for port, w in out_w.items():
                 if w is not None and info.out_widths.get(port) != w:
                     info.out_widths[port] = int(w)
@@ -392,6 +397,7 @@ def _widths(blocks, driver, connections, unsure, errors):
                        + (f" (driven by '{'.'.join(src)}')" if src else ""),
                        loc_of.get((info.name, port), info.flat.loc), block=info.name, port=port,
                        allowed=allowed)
+    return refused
 
 
 def _dtypes(blocks, driver, connections, unsure, errors):
