@@ -6,7 +6,7 @@ from_workspace sources, with frames of 1, 2, 3, 7, 13 samples and one frame long
 run, and every signal must be bit-identical; hypothesis then draws more frame lengths. The
 kernel does not depend on the frame length, so each example compiles once.
 """
-import importlib.util
+import importlib
 from pathlib import Path
 
 import pytest
@@ -23,9 +23,7 @@ def load_examples() -> list[tuple[str, str, dict]]:
     """(id, type, example) for every example of every domain's examples.py."""
     found = []
     for path in sorted(HERE.glob("*/examples.py")):
-        spec = importlib.util.spec_from_file_location(f"rehabflow_examples_{path.parent.name}", path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        module = importlib.import_module(f"tests.blocks.{path.parent.name}.examples")
         for type_name, examples in module.EXAMPLES.items():
             for i, ex in enumerate(examples):
                 found.append((f"{type_name}-{i}", type_name, ex))

@@ -10,17 +10,8 @@ from pipeline.errors import UserError
 from pipeline.validation import load_model
 from pipeline.testing import block_graph, run_block, run_graph
 
-import importlib.util
-from pathlib import Path
-
-_spec = importlib.util.spec_from_file_location("rehabflow_reach_plants",
-                                               Path(__file__).resolve().parents[2] / "reach" / "plants.py")
-plants = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(plants)
-ELBOW, FES_GAIN, MUSCLE = plants.ELBOW, plants.FES_GAIN, plants.MUSCLE
-elbow_p_graph, fes_newton_graph, per_trial, slower_muscle, first_below_2_degrees = (
-    plants.elbow_p_graph, plants.fes_newton_graph, plants.per_trial, plants.slower_muscle,
-    plants.first_below_2_degrees)
+from tests.reach.plants import (ELBOW, FES_GAIN, MUSCLE, elbow_p_graph, fes_newton_graph,
+                                first_below_2_degrees, per_trial, slower_muscle)
 
 BETA = (2.41e-8, -0.0294, 0.0023, -6.98e-6, 1.56e-8)
 
