@@ -14,20 +14,24 @@ def noisy_alpha(n=8000, seed=3):
 
 
 def reference(alpha, on, off, dwell):
-    """The rule written out sample by sample."""
-    grasp, since = False, dwell
-    state, rise, fall = [], [], []
-    for a in alpha:
-        r = f = False
-        if since >= dwell:
-            r = (not grasp) and a > on
-            f = grasp and a < off
-        if r or f:
-            grasp, since = r, 1
-        elif since < dwell:
-            since += 1
-        state.append(grasp), rise.append(r), fall.append(f)
-    return np.array(state), np.array(rise), np.array(fall)
+    """The block's documented rule, as events rather than a per-sample state machine: from
+    release, the first sample at least `dwell` samples after the last transition where α > on
+    starts a grasp; from grasp, the first such sample where α < off starts a release (NaN never
+    compares true: it changes nothing)."""
+    n = len(alpha)
+    state, rise, fall = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool)
+    grasp, earliest = False, 0
+    while earliest < n:
+        window = alpha[earliest:]
+        hits = np.flatnonzero(window < off if grasp else window > on)
+        if not hits.size:
+            break
+        t = earliest + int(hits[0])
+        (fall if grasp else rise)[t] = True
+        grasp = not grasp
+        state[t:] = grasp
+        earliest = t + dwell
+    return state, rise, fall
 
 
 def test_without_hysteresis_it_is_the_papers_rule():
