@@ -405,13 +405,14 @@ def blocks(ctx, domain):
 @blocks.command("show", help="Print one block type's documentation.")
 @click.argument("type_name", metavar="TYPE")
 def blocks_show(type_name):
+    from .block.docs import render_documentation
     from .registry import block_types
     types = block_types()
     if type_name not in types:
         from .errors import did_you_mean, one_of
         raise UserError(f"unknown block type '{type_name}'", allowed=one_of(types),
                         hint=did_you_mean(type_name, types))
-    click.echo(types[type_name].documentation())
+    click.echo(render_documentation(types[type_name]))
 
 
 @cli.command(help="Print the JSON Schema of graph files (for editor completion).")

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param
+from pipeline.block import Block, In, Out, Param, compiled
 
 
 class AntagonistSplit(Block):
@@ -26,6 +26,7 @@ class AntagonistSplit(Block):
     def data(self, ctx):
         return {"to_fes": self.p.positive_to == "fes", "clamp": self.p.mode == "clamped"}
 
+    @compiled
     def step(to_fes, clamp, u, fes, pam):
         for j in range(fes.size):
             e = u[j % u.size]

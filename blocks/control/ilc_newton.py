@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 from blocks.plant.fes_muscle import STABLE_A, STABLE_B, describe_pole, unstable_pole
 from blocks.plant.recruitment import TABLE2_BETA, TABLE2_KNOT, check_recruitment, newton_slope
@@ -128,9 +128,11 @@ class IlcNewton(Block):
                 "dw": np.zeros(n - r), "zr": np.zeros(half), "zi": np.zeros(half),
                 "yr": np.zeros(half + 1), "yi": np.zeros(half + 1)}
 
+    @compiled
     def output(k, n, u_trial, y):
         y[0] = u_trial[k % n]
 
+    @compiled
     def update(k, n, r, g_re, g_im, rev, cos_h, sin_h, cos_m, sin_m, gamma, lower, upper, beta, knot,
                threshold, saturation, u_trial, e_trial, rhs, dw, zr, zi, yr, yi, error):
         t = k % n
@@ -140,10 +142,7 @@ class IlcNewton(Block):
                           knot, threshold, saturation, u_trial, e_trial, rhs, dw, zr, zi, yr, yi)
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def newton_update(n, r, g_re, g_im, rev, cos_h, sin_h, cos_m, sin_m, gamma, lower, upper, beta, knot,
                   threshold, saturation, u_trial, e_trial, rhs, dw, zr, zi, yr, yi):
     """u ← sat(u + γ·diag(f'(u))⁻¹·T(h)⁻¹·e(· + r)) for the first N − r samples."""

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 from .trials import MODEL_PARAMS, TRIAL_LENGTH, markov_parameters, relative_degree, sos_filtfilt, trial_samples
 
@@ -97,9 +97,11 @@ class IlcP(Block):
         u0 = min(max(0.0, self.p.lower), self.p.upper)
         return {"u_trial": np.full(n, u0), "e_trial": np.zeros(n), "work": np.zeros(n), "work2": np.zeros(n)}
 
+    @compiled
     def output(k, n, u_trial, y):
         y[0] = u_trial[k % n]
 
+    @compiled
     def update(k, n, shift, gain, lower, upper, q, sos, zi, u_trial, e_trial, work, work2, error):
         t = k % n
         e_trial[t] = error[0]
@@ -107,10 +109,7 @@ class IlcP(Block):
             _learn(n, shift, gain, lower, upper, q, sos, zi, u_trial, e_trial, work, work2)
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _learn(n, shift, gain, lower, upper, q, sos, zi, u_trial, e_trial, work, work2):
     """The trial-boundary update: u ← sat(Q[u + L·e(· + δ)])."""
     for t in range(n):

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, numbered_inputs
+from pipeline.block import Block, In, Out, Param, compiled, numbered_inputs
 
 from .trials import TRIAL_LENGTH, trial_samples
 
@@ -57,6 +57,7 @@ class TrialMetrics(Block):
         j = self.p.inputs
         return {"acc": np.zeros((j, 2)), "held": np.zeros((j, 2))}
 
+    @compiled
     def step(k, n, scale, threshold, max_trials, acc, held, u, rms, max, trial, done, converged,
              exhausted, end):
         t = k % n
@@ -112,6 +113,7 @@ class TrialEvent(Block):
         """first: the running trial's first event sample (−1: none yet); held: [fired, time]."""
         return {"first": np.full(1, -1, np.int64), "held": np.array([0.0, np.nan])}
 
+    @compiled
     def step(k, n, fs, first, held, u, enable, fired, time, fired_done, missed_done):
         t = k % n
         if first[0] < 0 and u[0] != 0 and enable[0] != 0:

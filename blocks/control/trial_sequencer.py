@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, Out, Param, ParamError
+from pipeline.block import Block, Out, Param, ParamError, compiled, compiled_helper
 
 from .trials import TRIAL_LENGTH, trial_samples
 
@@ -68,6 +68,7 @@ class TrialSequencer(Block):
                 "start": np.radians(np.asarray(self.p.start, dtype=np.float64)),
                 "goal": np.radians(np.asarray(self.p.goal, dtype=np.float64))}
 
+    @compiled
     def step(k, n, fs, times, start, goal, shoulder, humeral, elbow, phase, trial, reset, grasp,
              hand_open, time):
         i = k % n
@@ -88,10 +89,7 @@ class TrialSequencer(Block):
         time[0] = t
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _min_jerk(tau):
     """s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ for τ in [0, 1], 0 before, 1 after."""
     if tau <= 0.0:

@@ -7,10 +7,8 @@ sample, t = k mod N = N − 1, so their results cannot depend on the frame lengt
 import math
 
 import numpy as np
-from numba import njit
-
 from blocks.signal.sos_filter import sos_sample
-from pipeline.block import Param, ParamError
+from pipeline.block import Param, ParamError, compiled_helper
 
 TRIAL_LENGTH = Param("trial_length", "float", default=10.0, unit="s", range="(0, inf)",
                      doc="duration T of one trial (paper: 10 s)")
@@ -60,7 +58,7 @@ def joint_state_space(inertia, damping, stiffness, gain, lag, fs):
     return e[:n, :n].copy(), e[:n, n].copy(), c
 
 
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def _impulse_through(phi, gamma, c, drive, out):
     """out[k] = C·x(k), x(k+1) = Φ x(k) + Γ drive(k), x(0) = 0 (the output at k sees drive < k)."""
     x = np.zeros(gamma.size)
@@ -77,7 +75,7 @@ def _impulse_through(phi, gamma, c, drive, out):
             x[i] = nxt[i]
 
 
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def _filter(b, a, d, drive, out):
     """out = q⁻ᵈ B(q⁻¹)/A(q⁻¹) drive, from rest (a = [a1 … am])."""
     for k in range(out.size):
@@ -122,7 +120,7 @@ def relative_degree(h) -> int | None:
 
 
 # ------------------------------------------------------------------- numerical kernels
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def reciprocal_series(h, g):
     """g = the first column of T(h)⁻¹ for the lower-triangular Toeplitz T(h) (h[0] ≠ 0):
     the power series 1/h(z), g_0 = 1/h_0, g_k = −(h_1 g_{k−1} + … + h_k g_0)/h_0."""
@@ -144,7 +142,7 @@ def fft_plan(n: int):
     return rev, np.cos(angle), np.sin(angle)
 
 
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def fft_inplace(re, im, rev, cos_t, sin_t, inverse):
     """Iterative radix-2 Cooley–Tukey FFT of (re, im), in place; inverse: conjugate twiddles
     (no 1/n scaling)."""
@@ -181,7 +179,7 @@ def rfft_plan(size: int):
     return rev, cos_h, sin_h, np.cos(2.0 * math.pi * k / size), np.sin(2.0 * math.pi * k / size)
 
 
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def real_causal_convolution(g_re, g_im, x, out, zr, zi, yr, yi, rev, cos_h, sin_h, cos_m, sin_m):
     """out[t] = Σ_{j ≤ t} g_j·x_{t−j} for t < out.size, with G = rfft(g) of size M = 2·zr.size
     ≥ 2·out.size (so the circular convolution is the linear one). The real FFTs are complex
@@ -218,9 +216,7 @@ def real_causal_convolution(g_re, g_im, x, out, zr, zi, yr, yi, rev, cos_h, sin_
         out[t] = (zr[n] if t % 2 == 0 else zi[n]) / h
 
 
-
-
-@njit(error_model="numpy", nogil=True, cache=True)
+@compiled_helper(inline=False, cache=True)
 def sos_filtfilt(sos, zi, x, y):
     """Zero-phase filtering: forward then backward through the sections, each pass started at
     steady state for its first sample (zi·x[0]), like scipy.signal.sosfiltfilt(padtype=None)."""

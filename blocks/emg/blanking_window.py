@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 from .stim_period import PERIOD_PARAMS, stimulation_period
 
@@ -52,6 +52,7 @@ class BlankingWindow(Block):
         """held: the last unblanked sample, per element."""
         return {"held": np.zeros(ctx.out_widths["out"])}
 
+    @compiled
     def step(k, n_s, w, offset, hold, held, u, y):
         blank = (k - offset) % n_s < w
         for j in range(y.size):

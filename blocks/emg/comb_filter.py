@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out
+from pipeline.block import Block, In, Out, compiled
 
 from .stim_period import PERIOD_PARAMS, stimulation_period
 
@@ -36,6 +36,7 @@ class CombFilter(Block):
         n = stimulation_period(self.p.period, self.p.stim_rate, ctx.fs)
         return {"ring": np.zeros((ctx.out_widths["out"], n)), "pos": np.zeros(1, np.int64)}
 
+    @compiled
     def step(sqrt2, ring, pos, u, y):
         i = pos[0]
         for j in range(y.size):

@@ -3,14 +3,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 from blocks.signal.butterworth import ButterLowpass
 from blocks.signal.moving_window import MovingRms
 from blocks.signal.sos_filter import sos_cascade, sos_state
 
 moving_rms = MovingRms.step      # numba calls a function, not a class attribute
-
 
 
 class EmgEnvelope(Block):
@@ -77,6 +76,7 @@ class EmgEnvelope(Block):
                 "held": np.zeros(w), "rect": np.zeros(w), "env": np.zeros(w),
                 "count": np.zeros(1, np.int64)}
 
+    @compiled
     def step(use_rms, sos, n, zi, ring, pos, held, rect, env, count, u, y, nan_count):
         bad = 0
         for j in range(y.size):

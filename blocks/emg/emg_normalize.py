@@ -1,7 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
-
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 class EmgNormalize(Block):
@@ -53,6 +52,7 @@ class EmgNormalize(Block):
         return {"rest": np.broadcast_to(self.p.rest, (w,)).copy(),
                 "top": np.broadcast_to(self.p.max, (w,)).copy()}
 
+    @compiled
     def step(rest, top, u, y):
         one = u.size == 1
         for j in range(y.size):

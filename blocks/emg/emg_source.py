@@ -1,13 +1,13 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError, inline
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 from .emg_files import FORMATS, at_rate, read_recording
 
 AFTER_END = ("stop", "zero", "hold", "repeat")
 
 
-@inline
+@compiled_helper
 def _play(k, samples, after, gain, y, stop):
     """Sample k of the recording; after its end: stop (0), zeros (1), hold (2), repeat (3)."""
     n = samples.shape[0]
@@ -22,6 +22,9 @@ def _play(k, samples, after, gain, y, stop):
         y[j] = gain * samples[i, j]
     if after == 0 and k >= n - 1:
         stop[0] = 1
+
+
+ANALOGUE = In("in", rate="any", doc="analogue EMG (e.g. emg_synthetic.out)", unit="V")
 
 
 class EmgSource(Block):
@@ -65,11 +68,11 @@ class EmgSource(Block):
     def from_file(self) -> bool:
         return self.p.backend == "file"
 
+    optional_ports = (ANALOGUE,)
+
     def ports(self):
         out = Out("out", doc="sampled EMG (one element per channel)", unit="V")
-        if self.from_file:
-            return [], [out]
-        return [In("in", rate="any", doc="analogue EMG (e.g. emg_synthetic.out)", unit="V")], [out]
+        return ([] if self.from_file else [ANALOGUE]), [out]
 
     def _recording(self):
         """The file's samples and rate, read once (validation and compilation share them)."""
@@ -103,12 +106,11 @@ class EmgSource(Block):
         bits, fs_clip = self.p.bits, self.p.full_scale
         common = {"from_file": self.from_file, "gain": self.p.gain, "fs_clip": fs_clip,
                   "lsb": 2.0 * fs_clip / 2.0 ** bits if bits else 0.0}
-        if self.from_file:
-            # the analogue input exists only for the synthetic backend: here it is a constant 0
-            return {**common, "samples": self._samples(ctx), "after": AFTER_END.index(self.p.after_end),
-                    "u": np.zeros(1)}
+        if self.from_file:       # the analogue input exists only for the synthetic backend
+            return {**common, "samples": self._samples(ctx), "after": AFTER_END.index(self.p.after_end)}
         return {**common, "samples": np.zeros((1, 1)), "after": 0}
 
+    @compiled
     def step(k, from_file, gain, fs_clip, lsb, samples, after, u, y, stop):
         if from_file:
             _play(k, samples, after, gain, y, stop)

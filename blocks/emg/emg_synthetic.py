@@ -4,7 +4,7 @@ from fractions import Fraction
 import numpy as np
 from numba import uint64
 
-from pipeline.block import Block, In, Out, Param, ParamError, inline
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 from blocks.signal.rng import next_u64, seed_state
 from blocks.signal.sos_filter import sos_cascade
@@ -87,7 +87,7 @@ def mwave_template(latency: float, duration: float, fs: float) -> np.ndarray:
     return shape / peak if peak > 0 else shape
 
 
-@inline
+@compiled_helper
 def _noise(rng):
     """Unit-variance white noise from one 64-bit draw: the sum of its four 16-bit fields
     (Irwin–Hall, n = 4: approximately Gaussian, kurtosis 2.7, |z| ≤ 3.46), a quarter of the
@@ -108,7 +108,7 @@ def mains_table(frequency: float, fs: float) -> np.ndarray | None:
     return np.sin(TWO_PI * ((i * ratio.numerator) % q) / q)
 
 
-@inline
+@compiled_helper
 def _activation(k, script, scripted, repeat, drive):
     """a(k): sample k of the script (its last entry is the level it ends at: held after the
     end, unless repeated), or the drive input clipped to [0, 1]."""
@@ -119,6 +119,9 @@ def _activation(k, script, scripted, repeat, drive):
     if k < n:
         return script[k]
     return script[k % n] if repeat else script[n]
+
+
+DRIVE = In("drive", width=1, doc="activation a(k) in [0, 1] (clipped)")
 
 
 class EmgSynthetic(Block):
@@ -177,10 +180,12 @@ class EmgSynthetic(Block):
     def scripted(self) -> bool:
         return self.p.activation != "input"
 
+    optional_ports = (DRIVE,)
+
     def ports(self):
         ins = [In("stim", doc="stimulation current per channel (held between pulses)", unit="mA")]
         if not self.scripted:
-            ins.append(In("drive", width=1, doc="activation a(k) in [0, 1] (clipped)"))
+            ins.append(DRIVE)
         outs = [Out("out", width=1, doc="surface EMG", unit="V"),
                 Out("activation", width=1, doc="ground truth: the activation a(k)"),
                 Out("clean", width=1, doc="ground truth: the artifact-free voluntary EMG", unit="V")]
@@ -232,8 +237,6 @@ class EmgSynthetic(Block):
         return {
             "script": activation_script(self.p.activation, fs) if self.scripted else np.zeros(1),
             "scripted": self.scripted, "repeat": self.p.repeat,
-            # with a scripted activation there is no drive port: the function gets this zero
-            **({"drive": np.zeros(1)} if self.scripted else {}),
             "sos": sos, "c": c,
             "n_s": int(round(fs / self.p.stim_rate)),
             "coupling": np.broadcast_to(self.p.coupling, (width,)).astype(np.float64),
@@ -254,6 +257,7 @@ class EmgSynthetic(Block):
                 "m_i": np.full(1, n_template, np.int64),
                 "phase": np.array([-self.p.pulse_offset % n_s, 0], np.int64)}
 
+    @compiled
     def step(k, script, scripted, repeat, drive, sos, c, n_s, coupling, template, mains,
              rng, zi, white, band, x, m_i, phase, stim, y, activation, clean):
         a = _activation(k, script, scripted, repeat, drive)
@@ -281,7 +285,7 @@ class EmgSynthetic(Block):
         activation[0] = a
         clean[0] = voluntary
 
-@inline
+@compiled_helper
 def _pulse(stim, coupling, i_th, i_sat):
     """The current I reaching the electrode, Σ coupling·I_c, and the recruitment Σ coupling·r(I_c)
     (channels at 0 mA, or NaN, give no pulse)."""

@@ -1,7 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
-
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 class IntentThreshold(Block):
@@ -43,6 +42,7 @@ class IntentThreshold(Block):
         dwell = int(round(self.p.dwell * ctx.fs))
         return {"grasp": np.zeros(1, np.bool_), "since": np.full(1, dwell, np.int64)}
 
+    @compiled
     def step(on, off, dwell, grasp, since, u, state, grasp_onset, release_onset):
         a, was, lasted = u[0], grasp[0], since[0]     # read the state once, then decide
         settled = lasted >= dwell

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 from .recruitment import TABLE2_BETA, TABLE2_KNOT, check_recruitment, recruitment
 
@@ -31,6 +31,13 @@ def unstable_pole(a):
 def describe_pole(p) -> str:
     z = f"{p.real:.6g}" if abs(p.imag) < 1e-12 else f"{p.real:.6g}{p.imag:+.6g}j"
     return f"z = {z} (|z| = {abs(p):.6g})"
+
+
+PULSE_WIDTH = In("in", width=1, doc="pulse width u", unit="µs")
+ANGLE = In("angle", width=1, rate="any", doc="joint angle θ", unit="rad")
+VELOCITY = In("velocity", width=1, rate="any", doc="joint velocity θ'", unit="rad/s")
+RESET = In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to rest")
+TORQUE = Out("out", width=1, doc="muscle torque τ_FES (eq. 24)")
 
 
 class FesMuscle(Block):
@@ -84,14 +91,12 @@ class FesMuscle(Block):
     )
     sample_time = "inherited (the stimulation rate: one sample per pulse)"
 
+    optional_ports = (ANGLE, VELOCITY, RESET)
+
     def ports(self):
-        ins = [In("in", width=1, doc="pulse width u", unit="µs")]
-        if self.p.flv == "hill":
-            ins += [In("angle", width=1, rate="any", doc="joint angle θ", unit="rad"),
-                    In("velocity", width=1, rate="any", doc="joint velocity θ'", unit="rad/s")]
-        if self.p.external_reset == "level":
-            ins.append(In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to rest"))
-        return ins, [Out("out", width=1, doc="muscle torque τ_FES (eq. 24)")]
+        ins = [PULSE_WIDTH] + ([ANGLE, VELOCITY] if self.p.flv == "hill" else [])
+        ins += [RESET] if self.p.external_reset == "level" else []
+        return ins, [TORQUE]
 
     def feedthrough(self):
         ft = {"in": self.p.delay == 0}
@@ -121,10 +126,7 @@ class FesMuscle(Block):
                 "d": int(self.p.delay), "nb": nb, "hill": self.p.flv == "hill",
                 "flv_p": np.array([self.p.optimal_angle, self.p.flv_width, self.p.v_max,
                                    self.p.curvature, self.p.eccentric,
-                                   -1.0 if self.p.shortening == "negative" else 1.0]),
-                # absent ports: the functions get these constants instead
-                **({} if self.p.flv == "hill" else {"angle": np.zeros(1), "velocity": np.zeros(1)}),
-                **({} if self.p.external_reset == "level" else {"reset": np.zeros(1)})}
+                                   -1.0 if self.p.shortening == "negative" else 1.0])}
 
     def state(self, ctx):
         """w_hist: the recruitments w(k−1), w(k−2), … (d+n−1 of them); y_hist: the last m
@@ -132,6 +134,7 @@ class FesMuscle(Block):
         return {"w_hist": np.zeros(max(self.p.delay + len(self.p.b) - 1, 1)),
                 "y_hist": np.zeros(max(len(self.p.a), 1)), "last": np.zeros(1)}
 
+    @compiled
     def output(beta, knot, threshold, saturation, bcoef, acoef, d, nb, hill, flv_p,
                w_hist, y_hist, last, u, y, angle, velocity, reset):
         if reset[0] != 0:
@@ -152,6 +155,7 @@ class FesMuscle(Block):
             factor = _flv(flv_p, angle[0], velocity[0])
         y[0] = factor * acc
 
+    @compiled
     def update(beta, knot, threshold, saturation, w_hist, y_hist, last, u):
         for i in range(w_hist.size - 1, 0, -1):
             w_hist[i] = w_hist[i - 1]
@@ -161,15 +165,12 @@ class FesMuscle(Block):
         y_hist[0] = last[0]
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _recruit(beta, knot, threshold, saturation, u):
     return recruitment(beta, knot, threshold, saturation, u)
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _flv(p, theta, omega):
     """Force–length (Gaussian) × force–velocity (Hill) factor; p = [θ_opt, w, v_max, c, f_ecc, s]."""
     fl = math.exp(-((theta - p[0]) / p[1]) ** 2)

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 #: eq. 2: the diagonal damping and stiffness of the 5 DOF of RUPERT, in the order shoulder
 #: flexion/extension, humeral rotation, elbow flexion/extension, forearm pronation/supination,
@@ -10,6 +10,9 @@ from pipeline.block import Block, In, Out, Param, ParamError
 RUPERT5_DAMPING = (0.01, 0.015, 0.03, 0.02, 0.02)
 RUPERT5_STIFFNESS = (0.005, 0.02, 0.01, 0.005, 0.01)
 ELBOW = {"inertia": 0.02, "damping": 0.03, "stiffness": 0.01, "gravity_gain": 0.02}   # eq. 21 text
+
+
+RESET = In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to the initial state")
 
 
 class Joint(Block):
@@ -81,12 +84,14 @@ class Joint(Block):
     def dof(self) -> int:
         return len(self.coefficients()["inertia"])
 
+    optional_ports = (RESET,)
+
     def ports(self):
         n = self.dof
         ins = [In("tau_p", width=n, doc="PAM torque τ_p (eq. 23)", unit="N·m"),
                In("tau_fes", width=n, doc="FES torque τ_FES (eq. 24)", unit="N·m")]
         if self.p.external_reset == "level":
-            ins.append(In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to the initial state"))
+            ins.append(RESET)
         return ins, [Out("angle", width=n, doc="θ", unit="rad"), Out("velocity", width=n, doc="θ'", unit="rad/s")]
 
     def output_widths(self, in_widths):
@@ -105,14 +110,14 @@ class Joint(Block):
         return {"phi": phi, "gamma": gamma, "sin_gravity": self.p.gravity == "sin",
                 "mbkg": np.stack([c["inertia"], c["damping"], c["stiffness"], c["gravity_gain"]], axis=1),
                 "bp": c["b_p"], "bfes": c["b_fes"], "ts": 1.0 / ctx.fs, "substeps": self.p.substeps,
-                "x0": np.stack([c["initial"], c["initial_velocity"]], axis=1),
-                **({} if self.p.external_reset == "level" else {"reset": np.zeros(1)})}
+                "x0": np.stack([c["initial"], c["initial_velocity"]], axis=1)}
 
     def state(self, ctx):
         """x: [θ, θ'] per DOF (starts at the initial state)."""
         c = self.coefficients()
         return {"x": np.stack([c["initial"], c["initial_velocity"]], axis=1)}
 
+    @compiled
     def output(x, x0, reset, angle, velocity):
         if reset[0] != 0:
             x[:, :] = x0
@@ -120,6 +125,7 @@ class Joint(Block):
             angle[j] = x[j, 0]
             velocity[j] = x[j, 1]
 
+    @compiled
     def update(phi, gamma, sin_gravity, mbkg, bp, bfes, ts, substeps, x, tau_p, tau_fes):
         for j in range(x.shape[0]):
             tau = bp[j] * tau_p[j] - bfes[j] * tau_fes[j]          # eq. 1: τ_p − τ_FES
@@ -149,15 +155,12 @@ def zoh(inertia, damping, stiffness, ts):
     return phi, gamma
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _accel(p, tau, th, om):
     return (tau - p[1] * om - p[2] * th - p[3] * math.sin(th)) / p[0]
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _rk4(p, tau, ts, substeps, xj):
     """Classical RK4 over one sample for the joint with G = g·sin θ (p = [M, B, K, g])."""
     h = ts / substeps

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 #: Table 1: F0 [N], F1 [N/kPa], K0 [N/mm], K1 [N/mm/kPa], B0, B1 inflation, B0, B1 deflation
 #: [N·s/mm, N·s/mm/kPa]. The paper gives no units; x in mm and P in kPa fit the magnitudes.
@@ -51,6 +51,14 @@ def check_positive_over(row, lo, hi, param="coefficients"):
                                  f"for P in [{lo:g}, {hi:g}] kPa")
 
 
+COMMAND = In("command", width=1, doc="pressure command P_c", unit="kPa")
+RESET = In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to the initial state")
+PRESSURE = Out("pressure", width=1, doc="P", unit="kPa")
+CONTRACTION = Out("contraction", width=1, doc="x", unit="mm")
+VELOCITY = Out("velocity", width=1, doc="x'", unit="mm/s")
+FORCE = Out("force", width=1, doc="F(P) − K(P)·x − B(P)·x', the pull on the load", unit="N")
+
+
 class Pam(Block):
     """Pneumatic artificial muscle on its load, with the proportional valve (eq. 3, Table 1).
 
@@ -87,16 +95,11 @@ class Pam(Block):
               doc="level: a `reset` input; where it is nonzero the muscle is back at its initial state"),
     )
     sample_time = "inherited from the command (the valve's rate)"
+    optional_ports = (RESET, CONTRACTION, VELOCITY, FORCE)
 
     def ports(self):
-        ins = [In("command", width=1, doc="pressure command P_c", unit="kPa")]
-        if self.p.external_reset == "level":
-            ins.append(In("reset", width=1, dtype="any", rate="any", doc="nonzero: back to the initial state"))
-        outs = [Out("pressure", width=1, doc="P", unit="kPa")]
-        if self.p.muscle == "bench":
-            outs += [Out("contraction", width=1, doc="x", unit="mm"),
-                     Out("velocity", width=1, doc="x'", unit="mm/s"),
-                     Out("force", width=1, doc="F(P) − K(P)·x − B(P)·x', the pull on the load", unit="N")]
+        ins = [COMMAND] + ([RESET] if self.p.external_reset == "level" else [])
+        outs = [PRESSURE] + ([CONTRACTION, VELOCITY, FORCE] if self.p.muscle == "bench" else [])
         return ins, outs
 
     def limits(self):
@@ -139,15 +142,13 @@ class Pam(Block):
                 # e^(−t/τ_v) at the RK4 stage times t = j·h/2 of a sample (the same every sample)
                 "stage_decay": np.exp(-np.arange(2 * self.substeps(ctx.fs) + 1) * (0.5 / ctx.fs / self.substeps(ctx.fs))
                                       / self.p.valve_time_constant),
-                "s0": self.initial_state(),
-                **({} if self.p.external_reset == "level" else {"reset": np.zeros(1)}),
-                **({} if self.p.muscle == "bench" else
-                   {"contraction": np.zeros(1), "velocity": np.zeros(1), "force": np.zeros(1)})}
+                "s0": self.initial_state()}
 
     def state(self, ctx):
         """s: [P, x, x', mode] (mode 1 = inflating, 0 = deflating)."""
         return {"s": self.initial_state()}
 
+    @compiled
     def output(row, s, s0, reset, pressure, contraction, velocity, force):
         if reset[0] != 0:
             for i in range(s.size):
@@ -157,6 +158,7 @@ class Pam(Block):
         velocity[0] = s[2]
         force[0] = _pull(row, s[0], s[1], s[2], s[3])
 
+    @compiled
     def update(row, plim, mass, grav, decay, stage_decay, ts, n_sub, s, command):
         pc = min(max(command[0], plim[0]), plim[1])
         p0 = s[0]
@@ -169,29 +171,26 @@ class Pam(Block):
         s[0] = pc + (p0 - pc) * decay
 
 
-from numba import njit  # noqa: E402
-
-
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _damping(row, p, mode):
     if mode > 0.5:
         return row[4] + row[5] * p
     return row[6] + row[7] * p
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _pull(row, p, x, v, mode):
     """F(P) − K(P)·x − B(P)·x' [N] (x in mm, x' in mm/s)."""
     return row[0] + row[1] * p - (row[2] + row[3] * p) * x - _damping(row, p, mode) * v
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _accel(row, mass, grav, p, x, v, mode):
     """x'' [mm/s²] from eq. 3: M·x''/1000 = F − K·x − B·x' − M·g (forces in N, x in mm)."""
     return 1000.0 * (_pull(row, p, x, v, mode) - mass * grav) / mass
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def _rk4_muscle(row, mass, grav, stage_decay, pc, p0, ts, n_sub, s):
     """Integrate x over one sample; P(t) = P_c + (P0 − P_c)·e^(−t/τ_v) exactly at each stage
     (stage_decay[j] = e^(−j·h/2/τ_v))."""
@@ -256,6 +255,7 @@ class PamTorque(Block):
         """last: [previous pressure (NaN before the first sample), mode (1 inflating)]."""
         return {"last": np.array([np.nan, 0.0])}
 
+    @compiled
     def step(row, radius, x0, last, pressure, angle, velocity, torque, tension):
         p = pressure[0]
         if not math.isnan(last[0]):

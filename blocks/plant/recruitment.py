@@ -7,30 +7,28 @@ recruits nothing below a threshold pulse width: f(u) = 0 for u < u_th. Above the
 range the curve is held: f(u) = f(u_sat) for u > u_sat. Shared by `fes_muscle` and `ilc_newton`.
 """
 import numpy as np
-from numba import njit
-
-from pipeline.block import ParamError
+from pipeline.block import ParamError, compiled_helper
 
 #: Table 2: β1 … β5 of eq. 12 (the knot of the |·|³ term is at 150 µs)
 TABLE2_BETA = (2.41e-8, -0.0294, 0.0023, -6.98e-6, 1.56e-8)
 TABLE2_KNOT = 150.0
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def spline(beta, knot, u):
     """The cubic spline of eq. 12 itself, without threshold or saturation."""
     d = u - knot
     return beta[0] * abs(d) ** 3 + beta[1] + beta[2] * u + beta[3] * u * u + beta[4] * u * u * u
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def spline_slope(beta, knot, u):
     """df/du of the spline: 3β1·|u − knot|·(u − knot) + β3 + 2β4·u + 3β5·u²."""
     d = u - knot
     return 3.0 * beta[0] * abs(d) * d + beta[2] + 2.0 * beta[3] * u + 3.0 * beta[4] * u * u
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def recruitment(beta, knot, threshold, saturation, u):
     """f(u): 0 below the threshold, the spline up to the saturation, held above it."""
     if u < threshold:
@@ -40,7 +38,7 @@ def recruitment(beta, knot, threshold, saturation, u):
     return spline(beta, knot, u)
 
 
-@njit(error_model="numpy", nogil=True)
+@compiled_helper(inline=False)
 def newton_slope(beta, knot, threshold, saturation, u):
     """The slope a Newton step uses at u (ilc_newton): f'(u) where f is smooth; below the
     threshold, where f' = 0 would make the Jacobian singular, the secant from (u, 0) to the

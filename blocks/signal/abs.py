@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out
+from pipeline.block import Block, In, Out, compiled
 
 
 class Abs(Block):
@@ -12,6 +12,7 @@ class Abs(Block):
     inputs = (In("in"),)
     outputs = (Out("out"),)
 
+    @compiled
     def step(u, y):
         for j in range(y.size):
             y[j] = abs(u[j])

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 from .sos_filter import sos_cascade, sos_state
 
@@ -31,6 +31,7 @@ class _Butterworth(Block):
         """zi: two delays per second-order section, per element (starts at rest)."""
         return sos_state(self.sos(ctx.fs), ctx.out_widths["out"])
 
+    @compiled
     def step(sos, zi, u, y):
         sos_cascade(sos, zi, u, y)
 

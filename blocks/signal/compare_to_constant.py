@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param
+from pipeline.block import Block, In, Out, Param, compiled
 
 OPERATORS = ("==", "!=", "<", "<=", ">", ">=")
 
@@ -20,6 +20,7 @@ class CompareToConstant(Block):
     def data(self, ctx):
         return {"op": OPERATORS.index(self.p.operator), "constant": self.p.constant}
 
+    @compiled
     def step(op, constant, u, y):
         for j in range(y.size):
             x = u[j]

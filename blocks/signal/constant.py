@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 
 class Constant(Block):
@@ -18,6 +18,7 @@ class Constant(Block):
     def data(self, ctx):
         return {"value": self.p.value}
 
+    @compiled
     def step(value, y):
         for j in range(y.size):
             y[j] = value[j]

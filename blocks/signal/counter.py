@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 
 class Counter(Block):
@@ -17,5 +17,6 @@ class Counter(Block):
     def data(self, ctx):
         return {"modulus": self.p.upper_limit + 1}
 
+    @compiled
     def step(k, modulus, y):
         y[0] = k % modulus

@@ -1,7 +1,7 @@
 import math
 
 
-from pipeline.block import Block, In, Out, Param, inline
+from pipeline.block import Block, In, Out, Param, compiled, compiled_helper
 
 DTYPES = ("float64", "int64", "bool")
 ROUNDING = ("floor", "nearest", "zero")
@@ -10,7 +10,7 @@ INT64_MIN = -9223372036854775808
 TWO63 = 9223372036854775808.0         # 2⁶³: the first float beyond the int64 range
 
 
-@inline
+@compiled_helper
 def round_to_int(x, rounding):
     """A float to int64: floor, nearest (ties toward +∞, as Simulink's Nearest) or toward
     zero; NaN becomes 0 and values beyond the int64 range saturate."""
@@ -56,6 +56,7 @@ class DataTypeConversion(Block):
         return {"float_to_int": float_to_int, "to_bool": self.p.dtype == "bool",
                 "rounding": ROUNDING.index(self.p.rounding)}
 
+    @compiled
     def step(float_to_int, to_bool, rounding, u, y):
         for j in range(y.size):
             if to_bool:

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 class DeadZone(Block):
@@ -24,6 +24,7 @@ class DeadZone(Block):
     def data(self, ctx):
         return {"start": self.p.start, "end": self.p.end}
 
+    @compiled
     def step(start, end, u, y):
         for j in range(y.size):
             x = u[j]

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param
+from pipeline.block import Block, In, Out, Param, compiled
 
 
 class InitialValued(Block):
@@ -45,15 +45,18 @@ class Delay(InitialValued):
         ring[:] = np.broadcast_to(self.p.initial, (width,))
         return {"ring": ring, "pos": np.zeros(1, np.int64)}
 
+    @compiled
     def output(ring, pos, y):       # y(k) = u(k − N): the oldest entry
         for j in range(y.size):
             y[j] = ring[pos[0], j]
 
+    @compiled
     def update(ring, pos, u):       # the newest input replaces the oldest
         for j in range(u.size):
             ring[pos[0], j] = u[j]
         pos[0] = (pos[0] + 1) % ring.shape[0]
 
+    @compiled
     def ahead(ring, pos, y):        # y is (rows × width) here: the next rows outputs, rows ≤ N
         for i in range(y.shape[0]):
             for j in range(y.shape[1]):

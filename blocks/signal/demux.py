@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Param, ParamError, numbered_outputs
+from pipeline.block import Block, In, Param, ParamError, compiled, numbered_outputs
 
 
 class Demux(Block):
@@ -56,6 +56,7 @@ class Demux(Block):
         widths = self._widths(ctx.in_widths["in"])
         return {"starts": np.concatenate([[0], np.cumsum(widths)[:-1]]).astype(np.int64)}
 
+    @compiled
     def step(starts, u, y):
         for m in range(len(y)):
             part = y[m]

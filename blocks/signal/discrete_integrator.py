@@ -2,12 +2,12 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError, inline
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 METHODS = ("forward_euler", "backward_euler", "trapezoidal")
 
 
-@inline
+@compiled_helper
 def _clip(v, lower, upper):
     return lower if v < lower else (upper if v > upper else v)
 
@@ -70,6 +70,7 @@ class DiscreteIntegrator(Block):
         x0 = np.broadcast_to(self.p.initial, (width,)).astype(np.float64)
         return {"x": np.clip(x0, self.p.lower, self.p.upper)}
 
+    @compiled
     def output(k, method, kt, lower, upper, x, u, y):
         for j in range(y.size):
             if method == 0 or k == 0:       # forward Euler, or y(0) = initial
@@ -77,6 +78,7 @@ class DiscreteIntegrator(Block):
             else:
                 y[j] = _clip(x[j] + kt * u[j % u.size], lower, upper)
 
+    @compiled
     def update(method, kt, lower, upper, x, u, y):
         for j in range(y.size):
             if method == 0:

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 from .discrete_transfer_fcn import check_poles
 
@@ -73,6 +73,7 @@ class DiscreteStateSpace(Block):
         n = self.p.a.shape[0]
         return {"x": np.broadcast_to(self.p.x0, (n,)).astype(np.float64), "x_next": np.zeros(n)}
 
+    @compiled
     def output(c, d, direct, x, u, y):
         for i in range(y.size):
             acc = 0.0
@@ -83,6 +84,7 @@ class DiscreteStateSpace(Block):
                     acc += d[i, j] * u[j]
             y[i] = acc
 
+    @compiled
     def update(a, b, x, x_next, u):
         for i in range(x.size):
             acc = 0.0

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 def check_poles(poles, param: str, what: str = "pole") -> None:
@@ -60,6 +60,7 @@ class DiscreteTransferFcn(Block):
         n = max(len(self.p.num), len(self.p.den))
         return {"z": np.zeros((ctx.out_widths["out"], n - 1))}
 
+    @compiled
     def output(b, direct, z, u, y):
         n = b.size
         for j in range(y.size):
@@ -70,6 +71,7 @@ class DiscreteTransferFcn(Block):
             else:                           # b₀ = 0: u(k) is not read (it may not be computed yet)
                 y[j] = z[j, 0]
 
+    @compiled
     def update(b, a, z, u, y):
         n = b.size
         for j in range(y.size):

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, Out, Param, ParamError, ParamTypeError
+from pipeline.block import Block, Out, Param, ParamError, ParamTypeError, compiled
 
 _ROWS = Param("data", "matrix")   # a list from a graph file is read as a matrix parameter
 
@@ -59,6 +59,7 @@ class FromWorkspace(Block):
     def data(self, ctx):
         return {"samples": samples_of(self.p.data, self.p.dtype), "hold": self.p.after_end == "hold"}
 
+    @compiled
     def step(k, samples, hold, y):
         n = samples.shape[0]
         if k < n:

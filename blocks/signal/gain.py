@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param
+from pipeline.block import Block, In, Out, Param, compiled
 
 
 class Gain(Block):
@@ -30,6 +30,7 @@ class Gain(Block):
     def data(self, ctx):
         return {"gain": self.p.gain}
 
+    @compiled
     def step(gain, u, y):
         for j in range(y.size):
             y[j] = gain[j % gain.size] * u[j % u.size]

@@ -1,10 +1,11 @@
 
-from pipeline.block import Block, Out, Param, ParamError, inline, numbered_inputs
+from pipeline.block import (Block, Out, Param, ParamError, compiled, compiled_helper,
+                            numbered_inputs)
 
 OPERATORS = ("AND", "OR", "NAND", "NOR", "XOR", "NOT")
 
 
-@inline
+@compiled_helper
 def _combine(op, count, n):
     """The operator's value from how many of its n operands are true."""
     if op == 0:
@@ -52,6 +53,7 @@ class LogicalOperator(Block):
         return {"op": OPERATORS.index(self.p.operator),
                 "reduce": self.p.inputs == 1 and self.p.operator != "NOT"}
 
+    @compiled
     def step(op, reduce, u, y):
         if op == 5:                                   # NOT
             x = u[0]

@@ -1,8 +1,8 @@
 
-from pipeline.block import Block, Out, Param, inline, numbered_inputs
+from pipeline.block import Block, Out, Param, compiled, compiled_helper, numbered_inputs
 
 
-@inline
+@compiled_helper
 def _pick(best, x, is_max):
     """The larger (or smaller) of two values; a NaN wins, so that it propagates."""
     if best != best or x != x:
@@ -38,6 +38,7 @@ class MinMax(Block):
     def data(self, ctx):
         return {"is_max": self.p.function == "max", "reduce": self.p.inputs == 1}
 
+    @compiled
     def step(is_max, reduce, u, y):
         if reduce:
             x = u[0]

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, inline
+from pipeline.block import Block, In, Out, Param, compiled, compiled_helper
 
 _WINDOW = Param("window", "int", default=10, unit="samples", range="[1, 10000000]",
                 doc="N, the number of samples averaged (the window length)")
 
 
-@inline
+@compiled_helper
 def _push_and_sum(ring, pos, j, value):
     """Put `value` in element j's ring at the current position; the sum of that ring."""
     ring[j, pos[0]] = value
@@ -20,7 +20,7 @@ def _push_and_sum(ring, pos, j, value):
     return acc
 
 
-@inline
+@compiled_helper
 def _advance(ring, pos):
     pos[0] = pos[0] + 1 if pos[0] + 1 < ring.shape[1] else 0
 
@@ -49,6 +49,7 @@ class MovingAverage(_MovingWindow):
 
     type = "moving_average"
 
+    @compiled
     def step(n, ring, pos, u, y):
         for j in range(y.size):
             y[j] = _push_and_sum(ring, pos, j, u[j % u.size]) / n
@@ -65,6 +66,7 @@ class MovingRms(_MovingWindow):
 
     type = "moving_rms"
 
+    @compiled
     def step(n, ring, pos, u, y):
         for j in range(y.size):
             x = u[j % u.size]

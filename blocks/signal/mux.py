@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param, numbered_inputs
+from pipeline.block import Block, Out, Param, compiled, numbered_inputs
 
 
 class Mux(Block):
@@ -22,6 +22,7 @@ class Mux(Block):
     def check_widths(self, in_widths):
         return []
 
+    @compiled
     def step(u, y):
         i = 0
         for m in range(len(u)):

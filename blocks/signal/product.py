@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, Out, Param, ParamError, numbered_inputs
+from pipeline.block import Block, Out, Param, ParamError, compiled, numbered_inputs
 
 
 def _operators(value) -> str:
@@ -39,6 +39,7 @@ class Product(Block):
         ops = _operators(self.p.inputs)
         return {"divide": np.array([op == "/" for op in ops]), "collapse": len(ops) == 1}
 
+    @compiled
     def step(divide, collapse, u, y):
         if collapse:
             x = u[0]

@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param, ParamError
+from pipeline.block import Block, Out, Param, ParamError, compiled
 
 
 def whole_samples(param: str, seconds: float, fs: float, minimum: int) -> int:
@@ -47,5 +47,6 @@ class PulseGenerator(Block):
                 "d": whole_samples("phase_delay", self.p.phase_delay, ctx.fs, 0),
                 "w": self.p.pulse_width / 100.0 * n}
 
+    @compiled
     def step(k, amplitude, n, d, w, y):
         y[0] = amplitude if k >= d and (k - d) % n < w else 0.0

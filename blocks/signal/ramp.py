@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 
 class Ramp(Block):
@@ -19,6 +19,7 @@ class Ramp(Block):
     def data(self, ctx):
         return {"slope": self.p.slope, "start": self.p.start, "initial": self.p.initial, "fs": ctx.fs}
 
+    @compiled
     def step(k, slope, start, initial, fs, y):
         t = k / fs
         y[0] = initial + slope * (t - start) if t >= start else initial

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out
+from pipeline.block import Block, In, Out, compiled
 
 
 class RateTransition(Block):
@@ -17,6 +17,7 @@ class RateTransition(Block):
     sample_time = "rate: (required): the rate of the output"
     transitions_rate = True
 
+    @compiled
     def step(u, y):
         for j in range(y.size):
             y[j] = u[j]

@@ -2,7 +2,7 @@ import sys
 
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 EPS = sys.float_info.epsilon
 
@@ -42,6 +42,7 @@ class Relay(Block):
         """on: whether each element's relay is on (starts off)."""
         return {"on": np.zeros(ctx.out_widths["out"], dtype=bool)}
 
+    @compiled
     def step(on_point, off_point, on_value, off_value, on, u, y):
         for j in range(y.size):
             if u[j] >= on_point:

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import uint64
 
-from pipeline.block import inline
+from pipeline.block import compiled_helper
 
 _MASK = (1 << 64) - 1
 
@@ -49,12 +49,12 @@ def seed_states(seed: int, n: int) -> np.ndarray:
     return words.view(np.int64).copy()
 
 
-@inline
+@compiled_helper
 def _rotl(x, k):
     return (x << uint64(k)) | (x >> uint64(64 - k))
 
 
-@inline
+@compiled_helper
 def next_u64(state):
     """The next 64-bit output of xoshiro256** (state: 4 int64 words, updated in place)."""
     s0, s1, s2, s3 = uint64(state[0]), uint64(state[1]), uint64(state[2]), uint64(state[3])
@@ -70,13 +70,13 @@ def next_u64(state):
     return result
 
 
-@inline
+@compiled_helper
 def next_uniform(state):
     """A double in [0, 1): the top 53 bits of the next output, times 2⁻⁵³."""
     return float(next_u64(state) >> uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@inline
+@compiled_helper
 def next_normal(state):
     """A standard normal deviate, Box–Muller: sqrt(−2 ln u1) · cos(2π u2), u1 in (0, 1]."""
     u1 = 1.0 - next_uniform(state)

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 def check_vector_widths(block, names, width):
@@ -56,6 +56,7 @@ class Saturation(Block):
     def data(self, ctx):
         return {"lower": self.p.lower, "upper": self.p.upper}
 
+    @compiled
     def step(lower, upper, u, y):
         for j in range(y.size):
             x = u[j % u.size]

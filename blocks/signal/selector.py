@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 
 class Selector(Block):
@@ -27,6 +27,7 @@ class Selector(Block):
     def data(self, ctx):
         return {"picks": (self.p.indices - 1).astype(np.int64)}
 
+    @compiled
     def step(picks, u, y):
         for i in range(y.size):
             y[i] = u[picks[i]]

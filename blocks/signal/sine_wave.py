@@ -1,6 +1,6 @@
 import math
 
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 
 class SineWave(Block):
@@ -24,5 +24,6 @@ class SineWave(Block):
         return {"amplitude": self.p.amplitude, "omega": 2.0 * math.pi * self.p.frequency,
                 "phase": self.p.phase, "bias": self.p.bias, "fs": ctx.fs}
 
+    @compiled
     def step(k, amplitude, omega, phase, bias, fs, y):
         y[0] = amplitude * math.sin(omega * (k / fs) + phase) + bias

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError, inline
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 
 def sos_state(sos: np.ndarray, width: int) -> dict:
@@ -48,18 +48,19 @@ class SosFilter(Block):
         """zi: the two delays of each section, per element (starts at rest)."""
         return sos_state(self.p.sos, ctx.out_widths["out"])
 
+    @compiled
     def step(sos, zi, u, y):
         sos_cascade(sos, zi, u, y)
 
 
-@inline
+@compiled_helper
 def sos_cascade(sos, zi, u, y):
     """The cascade of sections, element by element (shared by every SOS-based block)."""
     for j in range(y.size):
         y[j] = sos_sample(sos, zi[j], u[j % u.size])
 
 
-@inline
+@compiled_helper
 def sos_sample(sos, state, x):
     """One sample x through the cascade, transposed direct form II as scipy's sosfilt; state
     holds the two delays of each section (sections × 2), updated in place."""

@@ -1,4 +1,4 @@
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 
 class Step(Block):
@@ -20,5 +20,6 @@ class Step(Block):
     def data(self, ctx):
         return {"time": self.p.time, "initial": self.p.initial, "final": self.p.final, "fs": ctx.fs}
 
+    @compiled
     def step(k, time, initial, final, fs, y):
         y[0] = initial if k / fs < time else final

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In
+from pipeline.block import Block, In, compiled
 
 
 class StopSimulation(Block):
@@ -11,6 +11,7 @@ class StopSimulation(Block):
     domain = "signal"
     inputs = (In("in", dtype="any"),)
 
+    @compiled
     def step(stop, u):
         for j in range(u.size):
             if u[j] != 0:

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, Out, Param, ParamError, numbered_inputs
+from pipeline.block import Block, Out, Param, ParamError, compiled, numbered_inputs
 
 
 class Sum(Block):
@@ -26,6 +26,7 @@ class Sum(Block):
         signs = self.p.signs.replace("|", "")
         return {"signs": np.array([1.0 if s == "+" else -1.0 for s in signs])}
 
+    @compiled
     def step(signs, u, y):
         for j in range(y.size):
             acc = 0.0

@@ -1,4 +1,4 @@
-from pipeline.block import Block, In, Out, Param, ParamError
+from pipeline.block import Block, In, Out, Param, ParamError, compiled
 
 CRITERIA = (">=", ">", "!=0")
 
@@ -36,6 +36,7 @@ class Switch(Block):
     def data(self, ctx):
         return {"mode": CRITERIA.index(self.p.criteria), "threshold": self.p.threshold}
 
+    @compiled
     def step(mode, threshold, u1, u2, u3, y):
         for j in range(y.size):
             c = u2[j % u2.size]

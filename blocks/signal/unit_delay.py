@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import In, Out, Param
+from pipeline.block import In, Out, Param, compiled
 
 from .delay import InitialValued
 
@@ -23,10 +23,12 @@ class UnitDelay(InitialValued):
         width = ctx.out_widths["out"]
         return {"x": np.broadcast_to(self.p.initial, (width,)).astype(np.float64)}
 
+    @compiled
     def output(x, y):          # y(k) = x        (no input: no direct feedthrough)
         for j in range(y.size):
             y[j] = x[j]
 
+    @compiled
     def update(x, u):          # x ← u(k)
         for j in range(x.size):
             x[j] = u[j]

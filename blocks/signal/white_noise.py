@@ -1,6 +1,6 @@
 import math
 
-from pipeline.block import Block, Out, Param
+from pipeline.block import Block, Out, Param, compiled
 
 from .rng import next_normal, seed_states
 
@@ -33,6 +33,7 @@ class WhiteNoise(Block):
         """rng: one xoshiro256** state (4 words) per element, from the seed."""
         return {"rng": seed_states(self.p.seed, self.p.width)}
 
+    @compiled
     def step(mean, sigma, rng, y):
         for j in range(y.size):
             y[j] = mean + sigma * next_normal(rng[j])

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, ParamError, inline
+from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
 
 CHANNELS = ("FPL (grasp)", "EDC (release)")
@@ -68,6 +68,7 @@ class StimIntensityLaw(Block):
         """count: ticks with a NaN or infinite α so far."""
         return {"count": np.zeros(1, np.int64)}
 
+    @compiled
     def step(k1, k2, level, lo, hi, width, freq, count, alpha, current, pulse_width, frequency,
              invalid, nan_count):
         a = alpha[0]
@@ -88,7 +89,7 @@ class StimIntensityLaw(Block):
         nan_count[0] = n
 
 
-@inline
+@compiled_helper
 def _effective(pa, lo, hi):
     """Below the minimum effective current nothing moves: 0; above the maximum: the maximum."""
     if pa < lo:

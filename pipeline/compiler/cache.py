@@ -4,6 +4,7 @@ unchanged graph start without compiling.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -12,7 +13,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import blocks
+
+from .. import block
 from ..paths import cache_dir
+from . import kernel_support
 
 @dataclass
 class Kernel:
@@ -52,3 +57,17 @@ def load_kernel(source: str) -> Kernel:
     seconds = time.perf_counter() - start
     cached = sum(fn.stats.cache_hits.values()) > 0 if hasattr(fn, "stats") else False
     return Kernel(fn, path, cached, seconds)
+
+
+@functools.lru_cache(maxsize=1)
+def library_hash() -> str:
+    """A hash of the whole block library's source, of the block contract and of the kernel
+    helpers: part of every cache key, so editing a block or any helper it imports never reuses
+    a stale kernel."""
+    digest = hashlib.sha256()
+    files = sorted(p for root in blocks.__path__ for p in Path(root).rglob("*.py"))
+    files += sorted(Path(block.__file__).parent.glob("*.py")) + [Path(kernel_support.__file__)]
+    for path in files:
+        digest.update(str(path.name).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:20]

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..block import port_arg
-from ..registry import library_hash
+from .cache import library_hash
 
 if TYPE_CHECKING:
     from .plan import NodePlan
@@ -93,30 +93,22 @@ def _tick(ratio: int, statements: list[str]) -> list[str]:
 
 
 def _arg(plan: NodePlan, bi: int, info, name: str) -> str:
-    ratio = plan.model.ratio(info.name)
-    if name == "k":
-        return "k" if ratio == 1 else f"k // {ratio}"
-    if name == "stop":
+    """The kernel expression an argument of a block function binds to (pipeline.compiler.binding)."""
+    binding = plan.bindings[info.name][name]
+    if binding.kind == "special":
+        ratio = plan.model.ratio(info.name)
+        if name == "k":
+            return "k" if ratio == 1 else f"k // {ratio}"
         return "stop"
-    grouped = [p for p in info.inputs if p.group == name]
-    if grouped:
-        items = [plan.signal_vars[plan.model.driver[(info.name, p.name)]] for p in grouped]
-        return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
-    grouped_out = [o for o in info.outputs if o.group == name]
-    if grouped_out:
-        items = [plan.signal_vars[(info.name, o.name)] for o in grouped_out]
-        return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
-    for p in info.inputs:
-        if port_arg(p.name, True) == name and not p.group:
-            return plan.signal_vars[plan.model.driver[(info.name, p.name)]]
-    for o in info.outputs:
-        if port_arg(o.name, False) == name:
-            return plan.signal_vars[(info.name, o.name)]
-    var = plan.block_vars[info.name].get(name)
-    if var is None:
-        raise TypeError(f"block type {info.cls.type}: its functions take '{name}', which is no port, "
-                        "no entry of data()/state(), nor k/stop")
-    return var
+    if binding.kind in ("inputs", "input"):
+        items = [plan.signal_vars[plan.model.driver[(info.name, port)]] for port in binding.names]
+    elif binding.kind in ("outputs", "output"):
+        items = [plan.signal_vars[(info.name, port)] for port in binding.names]
+    else:                                   # data, state, or an absent optional port's buffer
+        return plan.block_vars[info.name][name]
+    if binding.kind in ("input", "output"):
+        return items[0]
+    return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
 
 
 def _numba_version() -> str:

@@ -12,8 +12,9 @@ import numpy as np
 from ..block import ParamError
 from ..errors import Diagnostic, UserError
 from ..paths import cache_dir
-from ..registry import library_hash
+from .cache import library_hash
 from ..validation import Model, sends_ahead
+from .binding import bind_block, placeholder_shape
 from .codegen import generate_source
 from .layout import Layout, np_dtype
 
@@ -43,6 +44,7 @@ class NodePlan:
     layout: Layout = field(default_factory=Layout)
     source: str = ""
     block_vars: dict = field(default_factory=dict)   # block -> {data/state name: var}
+    bindings: dict = field(default_factory=dict)     # block -> {argument: Binding}
     signal_vars: dict = field(default_factory=dict)  # signal -> var
     state_vars: list = field(default_factory=list)
     data_vars: list = field(default_factory=list)
@@ -83,9 +85,7 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
         except ParamError as exc:
             errors.append(_param_diagnostic(info, exc))
             continue
-        clash = set(data) & set(state)
-        if clash:
-            raise TypeError(f"block {info.cls.type}: {sorted(clash)} are both data and state")
+        plan.bindings[info.name] = bind_block(info, data, state)
         plan.block_vars[info.name] = {}
         for kind, items in (("data", data), ("state", state)):
             for key, value in items.items():
@@ -93,6 +93,12 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
                 lay.add(var, value)
                 plan.block_vars[info.name][key] = var
                 (plan.state_vars if kind == "state" else plan.data_vars).append(var)
+        for arg, binding in plan.bindings[info.name].items():
+            if binding.kind == "absent":        # zeros read, or written and never read
+                width, dtype = placeholder_shape(binding.port)
+                var = f"b{bi}_absent_{arg}"
+                lay.add(var, np.zeros(width, np_dtype(dtype)), (True,))
+                plan.block_vars[info.name][arg] = var
     if errors:
         raise UserError(errors)
     signal_index = 0

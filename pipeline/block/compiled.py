@@ -1,0 +1,106 @@
+"""Compiled functions: how a block marks the code numba compiles into a node's kernel.
+
+A block's per-sample functions are marked `@compiled` in its class body; the name says the role
+(Simulink's):
+
+    @compiled
+    def step(gain, u, y):          # outputs and state update in one (feedthrough-only blocks)
+    @compiled
+    def output(x, y):              # mdlOutputs: y from the state (and feedthrough inputs)
+    @compiled
+    def update(x, u):              # mdlUpdate: the state from the inputs
+    @compiled
+    def ahead(ring, pos, y):       # the next frame of outputs from the state (delays)
+
+They take no `self`: their arguments are bound by name to the block's ports, `data()` and
+`state()` entries and the engine's `k` and `stop` (see `pipeline.block.contract`); a name that
+would bind to two of them is refused when the node is planned. Helpers they call are module
+functions marked `@compiled_helper`. Linters are told that `@compiled` functions take no
+`self` (pyproject.toml: pep8-naming staticmethod-decorators).
+
+Inlined into the kernel at numba's level (`inline="always"`), a block function sees the pools'
+arrays directly: no call, no reference counting, and literal signal widths let LLVM unroll its
+loops.
+"""
+from __future__ import annotations
+
+import ast
+import inspect
+import textwrap
+
+from numba import njit
+
+#: the names a block's compiled functions may have, and what each is for
+FUNCTION_ROLES = {
+    "step": "outputs and state update in one sample (every input direct feedthrough)",
+    "output": "outputs from the state and the feedthrough inputs (Simulink's mdlOutputs)",
+    "update": "the state from the inputs (Simulink's mdlUpdate)",
+    "ahead": "the next frame of outputs from the state alone (a delay feeding another node)",
+}
+#: argument names the engine binds itself: the block's sample index and the node's stop flag
+SPECIAL_ARGS = ("k", "stop")
+NUMBA_OPTIONS = {"error_model": "numpy", "nogil": True}
+
+
+class Compiled:
+    """A block function marked `@compiled`: the Python function, its argument names, and the
+    numba dispatcher the kernels call (what the class attribute gives, like a staticmethod)."""
+
+    def __init__(self, fn):
+        self.python = getattr(fn, "py_func", fn)
+        self.args = tuple(inspect.signature(self.python).parameters)
+        self.dispatcher = njit(inline="always", **NUMBA_OPTIONS)(self.python)
+        self.name = self.python.__name__
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance, owner=None):
+        return self.dispatcher
+
+    def can_raise(self) -> bool:
+        return function_can_raise(self.python)
+
+
+def compiled(fn) -> Compiled:
+    """Mark a block's per-sample function (step, output, update or ahead) for numba."""
+    return Compiled(fn)
+
+
+def compiled_helper(fn=None, *, inline: bool = True, cache: bool = False):
+    """Mark a module function that compiled block functions call (or `data()` calls, from Python).
+
+    inline=True (the default): numba inlines it into its caller, like the block functions: for
+    small helpers on the per-sample path. inline=False: compiled once as a function of its own
+    (LLVM still inlines it where it pays), for large ones whose inlining would cost compile time.
+    cache=True: numba's on-disk cache, for helpers called from Python at load time."""
+    def mark(function):
+        python = getattr(function, "py_func", function)
+        options = dict(NUMBA_OPTIONS, cache=cache)
+        if inline:
+            options["inline"] = "always"
+        return njit(**options)(python)
+    return mark if fn is None else mark(fn)
+
+
+def function_can_raise(fn, _seen=None) -> bool:
+    """Whether a compiled function's code can raise: a `raise` statement in it or in a compiled
+    helper it calls (read from their syntax trees). With error_model="numpy" and no bounds
+    checks nothing else raises, so the kernel records which block runs only before these."""
+    seen = set() if _seen is None else _seen
+    if fn in seen:
+        return False
+    seen.add(fn)
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    except (OSError, TypeError, SyntaxError):
+        return True          # no source to read: assume it can
+    scope = getattr(fn, "__globals__", {})
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Raise):
+            return True
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            helper = getattr(scope.get(node.func.id), "py_func", None)
+            if helper is not None and function_can_raise(helper, seen):
+                return True
+    return False

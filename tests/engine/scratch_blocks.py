@@ -1,0 +1,124 @@
+"""Block types that exist only for the engine's own tests (registered by the `scratch_blocks`
+fixture for one test at a time, so the library's registry stays the shipped one).
+
+They are module attributes because a generated kernel imports the block classes it calls.
+"""
+import numpy as np
+
+from pipeline.block import Block, In, Out, Param, compiled, compiled_helper
+
+PULSE = In("pulse", width=1, doc="added to the output where the port exists")
+ECHO = Out("echo", width=1, doc="the sum, where the port exists")
+
+
+@compiled_helper
+def _twice(x):
+    return 2.0 * x
+
+
+@compiled_helper
+def _check_positive(x):
+    if x < 0.0:
+        raise ValueError("negative input")
+    return x
+
+
+class ScratchOptional(Block):
+    """Adds an optional input to its input, and writes an optional echo of the sum.
+
+    y(k) = u(k) + pulse(k)    (pulse = 0 where the port is absent)
+    """
+
+    type = "scratch_optional"
+    domain = "scratch"
+    params = (Param("with_ports", "bool", default=False, doc="the pulse input and echo output exist"),)
+    optional_ports = (PULSE, ECHO)
+
+    def ports(self):
+        extra_in, extra_out = ([PULSE], [ECHO]) if self.p.with_ports else ([], [])
+        return [In("in", width=1)] + extra_in, [Out("out", width=1)] + extra_out
+
+    @compiled
+    def step(u, pulse, y, echo):
+        y[0] = u[0] + pulse[0]
+        echo[0] = y[0]
+
+
+class ScratchClash(Block):
+    """Its data() entry has the name of its input port: refused when the node is planned.
+
+    y(k) = u(k)
+    """
+
+    type = "scratch_clash"
+    domain = "scratch"
+    inputs = (In("in"),)
+    outputs = (Out("out"),)
+
+    def data(self, ctx):
+        return {"u": np.zeros(1)}
+
+    @compiled
+    def step(u, y):
+        for j in range(y.size):
+            y[j] = u[j]
+
+
+class ScratchUnbound(Block):
+    """Takes an argument that is nothing of the block's.
+
+    y(k) = u(k)
+    """
+
+    type = "scratch_unbound"
+    domain = "scratch"
+    inputs = (In("in"),)
+    outputs = (Out("out"),)
+
+    @compiled
+    def step(u, y, gain):
+        y[0] = u[0] * gain
+
+
+class ScratchRaises(Block):
+    """Doubles its input (a helper), and refuses a negative one (through a helper that raises).
+
+    y(k) = 2 u(k), u(k) ≥ 0
+    """
+
+    type = "scratch_raises"
+    domain = "scratch"
+    inputs = (In("in", width=1),)
+    outputs = (Out("out", width=1),)
+
+    @compiled
+    def step(u, y):
+        y[0] = _twice(_check_positive(u[0]))
+
+
+class ScratchDelay(Block):
+    """A one-sample delay with an output and an update function (documentation example).
+
+    y(k) = x,  x ← u(k)
+    """
+
+    type = "scratch_delay"
+    domain = "scratch"
+    params = (Param("initial", "float", default=0.5, unit="V", range="[-10, 10]", doc="first output"),)
+    inputs = (In("in", width=1, doc="what comes out one sample later", unit="V"),)
+    outputs = (Out("out", width=1, doc="the delayed input", unit="V"),)
+
+    def state(self, ctx):
+        """x: the held sample."""
+        return {"x": np.full(1, self.p.initial)}
+
+    @compiled
+    def output(x, y):
+        y[0] = x[0]
+
+    @compiled
+    def update(x, u):
+        x[0] = u[0]
+
+
+SCRATCH_TYPES = (ScratchOptional, ScratchClash, ScratchUnbound, ScratchRaises, ScratchDelay)
