@@ -1,7 +1,7 @@
 """EMG intent benchmark (issue 4): the emg_intent chain as one fused node against numpy/scipy.
 
-Run:  /work/venv/bin/python bench/emg_bench.py              (about a minute)
-      /work/venv/bin/python bench/emg_bench.py --repeats 9  (more repeats on a busy machine)
+Run:  python bench/emg_bench.py              (about a minute)
+      python bench/emg_bench.py --repeats 9  (more repeats on a busy machine)
 
 The chain of graphs/emg_intent.yaml (subject 1's profile), source to intensity law: the
 synthetic subject's EMG under the stimulation it is commanded (band-limited noise, artifacts,

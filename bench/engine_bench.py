@@ -1,7 +1,7 @@
 """Engine benchmark (issue 2): the fused node against a hand-written numba loop and numpy/scipy.
 
-Run:  /work/venv/bin/python bench/engine_bench.py            (about 2–3 minutes)
-      /work/venv/bin/python bench/engine_bench.py --quick    (fewer repeats, no cold compiles)
+Run:  python bench/engine_bench.py            (about 2–3 minutes)
+      python bench/engine_bench.py --quick    (fewer repeats, no cold compiles)
 
 One graph, bench/engine_20_blocks.yaml (20 basic blocks, 20 kHz, 1 ms frames of 20 samples),
 computed four ways in the same process, interleaved and repeated (the machine is shared):

@@ -1,8 +1,8 @@
 """ILC benchmark (issue 6): the Newton ILC update against a dense lifted Jacobian, and the whole
 reach-to-grasp session.
 
-Run:  /work/venv/bin/python bench/ilc_bench.py             (about a minute once compiled)
-      /work/venv/bin/python bench/ilc_bench.py --repeats 9 (more repeats on a busy machine)
+Run:  python bench/ilc_bench.py             (about a minute once compiled)
+      python bench/ilc_bench.py --repeats 9 (more repeats on a busy machine)
 
 1. Newton ILC update for one 10 s trial at 1 kHz (N = 10,000): the Hammerstein FES plant of
    ilc_newton (recruitment f, the muscle's G(q⁻¹), the elbow of eq. 21) at 1 kHz. Two ways in

@@ -1,6 +1,6 @@
 """Recording benchmark (issue 5): recording overhead, replay speed, bytes per hour per channel.
 
-    /work/venv/bin/python bench/recording_bench.py [--minutes 10] [--repeats 3]
+    python bench/recording_bench.py [--minutes 10] [--repeats 3]
 
 1. Recording overhead: the same graph run in-process as fast as possible, with and without
    recording every block output (interleaved repeats; ratio of medians); and a real-time

@@ -14,12 +14,12 @@ from scipy.signal import welch
 from pipeline.testing import run_graph
 
 ROOT = Path(__file__).resolve().parents[2]
-CANDIDATES = [Path("/work/shared/data/kim2021_scs_emg.mat"), ROOT.parent / "shared" / "data" / "kim2021_scs_emg.mat"]
-RECORDING = next((p for p in CANDIDATES if p.is_file()), None)
+SHARED_DATA = ROOT.parent / "shared" / "data"          # ../shared/data, beside the project
+RECORDING = SHARED_DATA / "kim2021_scs_emg.mat"
 
 pytestmark = pytest.mark.skipif(
-    RECORDING is None, reason="kim2021_scs_emg.mat (GPL-3.0, not shipped) is not in /work/shared/data "
-                              "or ../shared/data next to the repository")
+    not RECORDING.is_file(), reason="kim2021_scs_emg.mat (GPL-3.0, not shipped) is not in "
+                                    "../shared/data next to the project")
 
 
 @pytest.fixture(scope="module")
