@@ -28,9 +28,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from .errors import Diagnostics, Loc, UserError, one_of
 from .graphfile import FlatGraph, load_graph
+from .registry import load_library
+from .runtime import Session
+from .validation import validate
 
 REST_KEY, MAX_KEY = "emg_rest", "emg_max"
 RECORDING_SUFFIXES = (".npz", ".npy", ".csv")
@@ -135,7 +139,6 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
 
 # ------------------------------------------------------------------------ the graph, per phase
 def _load(graph, profile: Path, set_args) -> FlatGraph:
-    from .registry import load_library
     types = load_library()
     errors = Diagnostics()
     flat = load_graph(graph, profile=str(profile), set_args=list(set_args or ()),
@@ -218,8 +221,6 @@ def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
 
 
 def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str) -> Phase:
-    from .validation import validate
-    from .runtime import Session
     model = validate(flat)
     result = Session(model, taps=[envelope]).run(samples)
     data = result.signals[".".join(envelope)]
@@ -292,7 +293,6 @@ def write_keys(profile: Path, values: dict) -> None:
 
 def _check_profile(text: str, path: Path, values: dict) -> None:
     """The edited profile must still parse and hold the new values (never write a broken file)."""
-    import yaml
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import sys
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +24,7 @@ import numpy as np
 from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
 from .graphfile import UNRESOLVED, FlatBlock, FlatGraph, load_graph
+from .registry import load_library
 
 RATE_TOLERANCE = 1e-9
 
@@ -95,7 +97,6 @@ class Model:
 
 def load_model(source, *, set_args=None, profile=None, frame=None, variables=None) -> Model:
     """Read, expand and validate a graph: a Model, or a UserError listing every problem."""
-    from .registry import load_library
     types = load_library()
     is_type = lambda t: t in types
     if frame is not None and frame < 1:
@@ -129,7 +130,6 @@ def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
 
 # ----------------------------------------------------------------------- parameters
 def _instantiate(flat: FlatGraph, errors: Diagnostics) -> dict:
-    from .registry import load_library
     types = load_library()
     blocks = {}
     for name, fb in flat.blocks.items():
@@ -606,7 +606,6 @@ def _cycles(edges: dict, names: list) -> list[list[str]]:
             if len(component) > 1 or v in edges[v]:
                 result.append(_cycle_path(edges, set(component), names))
 
-    import sys
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, 10 * len(names) + 100))
     try:

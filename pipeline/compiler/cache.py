@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from numba import types
+
 import blocks
 
 from .. import block
@@ -28,7 +30,6 @@ class Kernel:
 
 
 def kernel_signature():
-    from numba import types
     return types.int64(types.Array(types.uint8, 1, "C"), types.int64, types.int64)   # (M, k0, n)
 
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numba
+
 from ..block import port_arg
 from .cache import library_hash
 
@@ -112,5 +114,4 @@ def _arg(plan: NodePlan, bi: int, info, name: str) -> str:
 
 
 def _numba_version() -> str:
-    import numba
     return numba.__version__
