@@ -132,61 +132,61 @@ def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
 def _instantiate(flat: FlatGraph, errors: Diagnostics) -> dict:
     types = load_library()
     blocks = {}
-    for name, fb in flat.blocks.items():
-        cls = types.get(fb.type)
+    for name, flat_block in flat.blocks.items():
+        cls = types.get(flat_block.type)
         if cls is None:
-            errors.add(f"unknown block type '{fb.type}'", fb.type_loc, block=name,
+            errors.add(f"unknown block type '{flat_block.type}'", flat_block.type_loc, block=name,
                        allowed="a registered block type (rehabflow blocks) or a graph file (.yaml)",
-                       hint=did_you_mean(fb.type, types))
+                       hint=did_you_mean(flat_block.type, types))
             continue
         values, ok = {}, True
         declared = {p.name: p for p in cls.params}
-        for key, value in fb.params.items():
+        for key, value in flat_block.params.items():
             if key not in declared:
                 keys = list(declared) + ["type", "rate", "doc"]
                 errors.add(f"unknown parameter '{key}' for block type {cls.type}",
-                           fb.key_locs.get(key, value.loc), block=name, allowed=one_of(keys),
+                           flat_block.key_locs.get(key, value.loc), block=name, allowed=one_of(keys),
                            hint=did_you_mean(key, keys))
                 ok = False
         for pname, param in declared.items():
-            if pname not in fb.params:
+            if pname not in flat_block.params:
                 if param.required:
-                    errors.add(f"missing parameter '{pname}' for block type {cls.type}", fb.loc,
+                    errors.add(f"missing parameter '{pname}' for block type {cls.type}", flat_block.loc,
                                block=name, allowed=param.allowed(),
                                hint=f"add {pname}: VALUE to the block" + (f" ({param.doc})" if param.doc else ""))
                     ok = False
                     continue
                 raw = param.default
             else:
-                raw = fb.params[pname].value
+                raw = flat_block.params[pname].value
             if raw is UNRESOLVED:
                 ok = False      # the ${name} is reported already
                 continue
             try:
                 values[pname] = coerce_param(param, raw)
             except ParamTypeError as exc:
-                where = fb.params[pname] if pname in fb.params else None
+                where = flat_block.params[pname] if pname in flat_block.params else None
                 shown = f" (from {where.written})" if where is not None and where.written else ""
                 errors.add(f"parameter '{pname}' of {cls.type}: {exc.message}{shown}",
-                           where.loc if where else fb.loc, block=name, allowed=exc.allowed,
+                           where.loc if where else flat_block.loc, block=name, allowed=exc.allowed,
                            notes=_via(where))
                 ok = False
         if not ok:
             continue
-        declared_in = fb.loc.file
+        declared_in = flat_block.loc.file
         folder = str(Path(declared_in).parent) if declared_in and not declared_in.startswith("<") else None
         inst = cls(name, SimpleNamespace(**values), folder)
         try:
             ins, outs = inst.ports()
         except ParamError as exc:
-            _param_error(errors, fb, cls, exc)
+            _param_error(errors, flat_block, cls, exc)
             continue
         reserved = [p.name for p in ins + outs if p.name in SPECIAL_ARGS]
         if reserved:   # a mistake in the block's code, not in the graph
             raise TypeError(f"block type {cls.type}: port names {reserved} are reserved for the "
                             f"engine's arguments ({', '.join(SPECIAL_ARGS)})")
-        info = BlockInfo(name, cls, inst, fb, ins, outs, feedthrough=inst.feedthrough())
-        info.declared_rate = _declared_rate(flat, fb, cls, errors)
+        info = BlockInfo(name, cls, inst, flat_block, ins, outs, feedthrough=inst.feedthrough())
+        info.declared_rate = _declared_rate(flat, flat_block, cls, errors)
         blocks[name] = info
     return blocks
 
@@ -199,24 +199,24 @@ def coerce_param(param, raw):
         raise ParamTypeError(f"{raw!r} does not fit a 64-bit integer", param.allowed()) from None
 
 
-def _declared_rate(flat, fb, cls, errors):
-    if fb.rate is None:
+def _declared_rate(flat, flat_block, cls, errors):
+    if flat_block.rate is None:
         if cls.transitions_rate:
-            errors.add(f"{cls.type} needs rate: (the rate of its output, Hz)", fb.loc, block=fb.name,
+            errors.add(f"{cls.type} needs rate: (the rate of its output, Hz)", flat_block.loc, block=flat_block.name,
                        allowed=f"an integer divisor of the base rate {flat.rate:g} Hz")
         return None
-    rate = fb.rate.value
+    rate = flat_block.rate.value
     if rate is UNRESOLVED:
         return None
     allowed = f"a rate that divides the base rate {flat.rate:g} Hz (e.g. {_divisors(flat.rate)})"
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
-        errors.add(f"rate must be a positive number of Hz, got {rate!r}", fb.rate.loc, block=fb.name,
-                   allowed=allowed, notes=_via(fb.rate))
+        errors.add(f"rate must be a positive number of Hz, got {rate!r}", flat_block.rate.loc, block=flat_block.name,
+                   allowed=allowed, notes=_via(flat_block.rate))
         return None
     ratio = flat.rate / rate
     if rate > flat.rate or abs(ratio - round(ratio)) > RATE_TOLERANCE * ratio:
         errors.add(f"rate {rate:g} Hz is not an integer divisor of the base rate {flat.rate:g} Hz",
-                   fb.rate.loc, block=fb.name, allowed=allowed, notes=_via(fb.rate),
+                   flat_block.rate.loc, block=flat_block.name, allowed=allowed, notes=_via(flat_block.rate),
                    hint="rates are Simulink sample times: base rate / rate must be a whole number")
         return None
     return float(rate)
@@ -230,10 +230,10 @@ def _divisors(rate: float) -> str:
     return ", ".join(f"{r // d:g}" for d in divs[:5])
 
 
-def _param_error(errors, fb: FlatBlock, cls, exc: ParamError):
-    value = fb.params.get(exc.param) if exc.param else None
+def _param_error(errors, flat_block: FlatBlock, cls, exc: ParamError):
+    value = flat_block.params.get(exc.param) if exc.param else None
     subject = f"parameter '{exc.param}' of {cls.type}" if exc.param else f"{cls.type}"
-    errors.add(f"{subject}: {exc.message}", value.loc if value else fb.loc, block=fb.name,
+    errors.add(f"{subject}: {exc.message}", value.loc if value else flat_block.loc, block=flat_block.name,
                allowed=exc.allowed, notes=_via(value))
 
 

@@ -69,6 +69,11 @@ class BlockContext:
 
 
 class Block:
+    """The base class of every block type: declarations as class attributes, the per-frame
+    shape rules as methods (ports, widths, dtypes, check, data, state) and the per-sample
+    computation as @compiled functions; an instance is one block of a graph with its parameter
+    values in `p` (see the module docstring for the whole contract)."""
+
     type: ClassVar[str] = ""
     domain: ClassVar[str] = ""
     params: ClassVar[tuple] = ()

@@ -54,16 +54,16 @@ def generate_source(plan: NodePlan) -> str:
             f"c{port.counter} += 1"])
     uses_stop = False
     for phase in ("output", "update"):
-        for bi, info in enumerate(plan.blocks):
+        for position, info in enumerate(plan.blocks):
             fns = info.cls.functions()
             fn = "step" if (phase == "output" and "step" in fns) else phase
             if fn not in fns:
                 continue
-            args = [_arg(plan, bi, info, name) for name in fns[fn]]
+            args = [_arg(plan, info, name) for name in fns[fn]]
             uses_stop |= "stop" in fns[fn]
             call = f"{types[info.cls]}_{fn}({', '.join(args)})"
             # which block failed is recorded only before functions that can raise at all
-            attribution = [f"current[0] = {bi}"] if fn in info.cls.raising_functions() else []
+            attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
             body += _tick(model.ratio(info.name), attribution + [call])
     for port in plan.outputs:
         copy = [f"for j in range({port.width}):",
@@ -76,11 +76,9 @@ def generate_source(plan: NodePlan) -> str:
     if uses_stop:
         body += ["if stop[0] != 0:"] + ["    " + line for line in store] + ["    return i + 1"]
     lines += ["        " + line for line in body]
-    index = {info.name: bi for bi, info in enumerate(plan.blocks)}
     for port in plan.ahead:       # the next frame of delays feeding other nodes, from their state
         info = model.blocks[port.signal[0]]
-        bi = index[info.name]
-        args = [port.frame_var if name == port_arg(port.signal[1], False) else _arg(plan, bi, info, name)
+        args = [port.frame_var if name == port_arg(port.signal[1], False) else _arg(plan, info, name)
                 for name in info.cls.functions()["ahead"]]
         lines.append(f"    {types[info.cls]}_ahead({', '.join(args)})")
     lines += ["    " + line for line in store]
@@ -94,7 +92,7 @@ def _tick(ratio: int, statements: list[str]) -> list[str]:
     return [f"if k % {ratio} == 0:"] + ["    " + s for s in statements]
 
 
-def _arg(plan: NodePlan, bi: int, info, name: str) -> str:
+def _arg(plan: NodePlan, info, name: str) -> str:
     """The kernel expression an argument of a block function binds to (pipeline.compiler.binding)."""
     binding = plan.bindings[info.name][name]
     if binding.kind == "special":

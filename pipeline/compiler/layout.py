@@ -39,6 +39,10 @@ class Entry:
 
 
 class Layout:
+    """Where every array of a node lives: `add` places a value in its pool (float64, int64 or
+    bool) and records its offset and shape in L; `pools` builds the one memory block the kernel
+    takes; `prologue_line` writes the kernel line that carves the array out of it again."""
+
     def __init__(self):
         self.entries: dict[str, Entry] = {}
         self.chunks = {p: [] for p in POOLS}

@@ -36,6 +36,12 @@ class Port:
 
 @dataclass
 class NodePlan:
+    """Everything known about one node before its kernel is generated: its compiled blocks in
+    sorted order and its I/O blocks, the signals that enter and leave it (`inputs`, `outputs`,
+    and those sent a frame `ahead`), where each array lives (`layout`), what each block
+    function's arguments bind to (`bindings`, `block_vars`, `signal_vars`), and the kernel's
+    source once generated."""
+
     model: Model
     node: str
     blocks: list
@@ -77,9 +83,9 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
         if b.inputs and b.outputs:
             raise TypeError(f"I/O block type {b.cls.type} has inputs and outputs: "
                             "an I/O block is a source or a sink")
-    lay = plan.layout
+    layout = plan.layout
     errors = []
-    for bi, info in enumerate(plan.blocks):
+    for index, info in enumerate(plan.blocks):
         try:
             data, state = block_arrays(info)
         except ParamError as exc:
@@ -89,15 +95,15 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
         plan.block_vars[info.name] = {}
         for kind, items in (("data", data), ("state", state)):
             for key, value in items.items():
-                var = f"b{bi}_{key}"
-                lay.add(var, value)
+                var = f"b{index}_{key}"
+                layout.add(var, value)
                 plan.block_vars[info.name][key] = var
                 (plan.state_vars if kind == "state" else plan.data_vars).append(var)
         for arg, binding in plan.bindings[info.name].items():
             if binding.kind == "absent":        # zeros read, or written and never read
                 width, dtype = placeholder_shape(binding.port)
-                var = f"b{bi}_absent_{arg}"
-                lay.add(var, np.zeros(width, np_dtype(dtype)), (True,))
+                var = f"b{index}_absent_{arg}"
+                layout.add(var, np.zeros(width, np_dtype(dtype)), (True,))
                 plan.block_vars[info.name][arg] = var
     if errors:
         raise UserError(errors)
@@ -105,10 +111,10 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
 
     def signal_var(sig):
         nonlocal signal_index
-        sb = model.blocks[sig[0]]
+        producer = model.blocks[sig[0]]
         var = f"s{signal_index}"
         signal_index += 1
-        lay.add(var, np.zeros(sb.out_widths[sig[1]], dtype=np_dtype(sb.out_dtypes[sig[1]])), (True,))
+        layout.add(var, np.zeros(producer.out_widths[sig[1]], dtype=np_dtype(producer.out_dtypes[sig[1]])), (True,))
         plan.signal_vars[sig] = var
         return var
 
@@ -132,13 +138,13 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
     counter = 0
     for kind, signals in (("x", external), ("y", outputs)):
         for j, sig in enumerate(signals):
-            sb = model.blocks[sig[0]]
-            width, dtype = sb.out_widths[sig[1]], sb.out_dtypes[sig[1]]
+            producer = model.blocks[sig[0]]
+            width, dtype = producer.out_widths[sig[1]], producer.out_dtypes[sig[1]]
             ratio = model.ratio(sig[0])
             var = f"{kind}{j}"
             batch = kind == "y" and sig in batched
             span = max(max_frame, batch_samples) if batch else max_frame
-            lay.add(var, np.zeros((frames_capacity(span, ratio) + batch, width), np_dtype(dtype)),
+            layout.add(var, np.zeros((frames_capacity(span, ratio) + batch, width), np_dtype(dtype)),
                     (False, True))
             port = Port(sig, width, dtype, ratio, var, counter, batch)
             (plan.inputs if kind == "x" else plan.outputs).append(port)
@@ -150,12 +156,12 @@ def plan_node(model: Model, node: str, outputs: list[tuple], max_frame: int, ahe
         if not sends_ahead(info, model.base_rate, max_frame):
             raise ValueError(f"{sig[0]} cannot send {rows} samples ahead")
         var = f"a{j}"
-        lay.add(var, np.zeros((rows, info.out_widths[sig[1]]), np_dtype(info.out_dtypes[sig[1]])),
+        layout.add(var, np.zeros((rows, info.out_widths[sig[1]]), np_dtype(info.out_dtypes[sig[1]])),
                 (False, True))
         plan.ahead.append(Port(sig, info.out_widths[sig[1]], info.out_dtypes[sig[1]], ratio, var, -1))
-    lay.add("counters", np.zeros(max(counter, 1), np.int64), (True,))
-    lay.add("current", np.zeros(1, np.int64), (True,))
-    lay.add("stop", np.zeros(1, np.int64), (True,))
+    layout.add("counters", np.zeros(max(counter, 1), np.int64), (True,))
+    layout.add("current", np.zeros(1, np.int64), (True,))
+    layout.add("stop", np.zeros(1, np.int64), (True,))
     plan.source = generate_source(plan)
     return plan
 

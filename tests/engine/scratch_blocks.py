@@ -5,7 +5,7 @@ They are module attributes because a generated kernel imports the block classes 
 """
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, compiled, compiled_helper
+from pipeline.block import Block, In, Out, Param, compiled, compiled_helper, registry
 
 PULSE = In("pulse", width=1, doc="added to the output where the port exists")
 ECHO = Out("echo", width=1, doc="the sum, where the port exists")
@@ -122,3 +122,7 @@ class ScratchDelay(Block):
 
 
 SCRATCH_TYPES = (ScratchOptional, ScratchClash, ScratchUnbound, ScratchRaises, ScratchDelay)
+
+# defining a block class registers it: take them out again (the fixture puts them back per test)
+for _cls in SCRATCH_TYPES:
+    registry().pop(_cls.type)
