@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import click
@@ -106,66 +105,47 @@ def validate(graphs, set_args, profile):
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
 def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
         in_process, over_zenoh, threads, quiet):
-    from .validation import load_model
-    from .runtime import Session, resolve_signal
-    if duration is not None and not duration > 0:
-        raise UserError(f"--duration must be positive, got {duration}")
-    pace = parse_speed(speed)
-    t0 = time.perf_counter()
-    model = load_model(graph, set_args=list(set_args), profile=profile, frame=frame)
-    seconds = duration if duration is not None else model.duration
-    if seconds is None:
-        raise UserError(f"{graph}: no duration; give --duration SECONDS or 'duration:' in the graph")
-    samples = int(round(seconds * model.base_rate))
-    scheduled = [parse_change(text, model) for text in changes]
-    all_signals = model.signals()
-    save_taps = [resolve_signal(model, t, "--tap") for t in taps] if taps else (all_signals if save else [])
-    recorder = None
-    if record is not None:
-        from .recording import Recorder, default_path
-        wanted = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
-        record_set = [resolve_signal(model, t, "--record-taps") for t in wanted] or all_signals
-        path = default_path(model.name) if record == "auto" else Path(record)
-        run_info = {"set": list(set_args), "profile": profile, "frame": frame, "duration": seconds,
-                    "speed": speed, "changes": list(changes), "argv": sys.argv[1:]}
-        recorder = Recorder(path, model, run_info, taps=record_set)
-    elif record_taps:
-        raise UserError("--record-taps needs --record")
-    wanted_taps = set(save_taps) | set(recorder.taps if recorder else [])
-    if _runs_over_zenoh(model, in_process, over_zenoh, threads):
-        session, result, startup = _run_over_zenoh(
-            model, graph, samples, t0, taps=[s for s in all_signals if s in wanted_taps],
-            recorder=recorder, speed=pace, changes=scheduled, change_texts=changes, set_args=set_args,
-            profile=profile, frame=frame, threads=threads)
-    else:
-        session = Session(model, taps=[s for s in all_signals if s in wanted_taps])
-        startup = time.perf_counter() - t0
-        result = session.run(samples, speed=pace, changes=scheduled, keep=bool(save or taps),
-                             listeners=[recorder] if recorder else [])
-    if save:
-        Path(save).parent.mkdir(parents=True, exist_ok=True)
-        result.save(save, names={f"{b}.{p}" for b, p in save_taps})
-    if quiet:
-        return
-    simulated = result.samples / model.base_rate
-    speed = simulated / result.seconds if result.seconds > 0 else float("inf")
-    kernel = "from cache" if session.startup["cached"] else f"compiled in {session.startup['compile_seconds']:.1f} s"
-    click.echo(f"{model.name}: {result.samples} samples ({simulated:g} s at {model.base_rate:g} Hz, "
-               f"frame {session.frame}) in {result.seconds:.3f} s = {speed:,.0f}× real time; "
-               f"start-up {startup:.2f} s, kernels {kernel}")
-    if getattr(result, "session", None):
-        click.echo(_zenoh_summary(result, session))
+    from .runner import run as run_graph
+    chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
+                                      ("--threads", threads)) if flag]
+    if len(chosen) > 1:
+        raise UserError(f"{' and '.join(chosen)} exclude each other", allowed="one of them")
+    placement = {"--in-process": "in-process", "--zenoh": "processes", "--threads": "threads"}.get(
+        chosen[0] if chosen else "", "auto")
+    record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
+    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
+                       taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
+                       record_taps=record_set, placement=placement, argv=sys.argv[1:])
+    if not quiet:
+        for line in run_summary(report, show_taps=bool(taps)):
+            click.echo(line)
+
+
+def run_summary(report, show_taps: bool) -> list[str]:
+    """The lines `rehabflow run` prints about a finished run."""
+    model, result = report.model, report.result
+    kernels = report.kernels
+    kernel = "from cache" if kernels["cached"] else f"compiled in {kernels['compile_seconds']:.1f} s"
+    lines = [f"{model.name}: {result.samples} samples ({report.simulated_seconds:g} s at {model.base_rate:g} Hz, "
+             f"frame {report.frame}) in {result.seconds:.3f} s = {report.speed:,.0f}× real time; "
+             f"start-up {report.startup_seconds:.2f} s, kernels {kernel}"]
+    if report.session:
+        how = "threads of this process" if report.placement == "threads" else "processes"
+        lines.append(f"over zenoh: {report.nodes} node(s) in {how}, session {report.session}; "
+                     f"gaps {result.gaps}, late frames {result.late}, rejected messages {result.rejected}")
     if result.stopped_early:
-        click.echo(f"stopped by the graph at sample {result.samples}")
-    for name, data in result.signals.items():
-        if taps and data.size and tuple(name.rsplit(".", 1)) in save_taps:
-            click.echo(f"  {name}: {len(data)} samples @ {result.rates[name]:g} Hz, "
-                       f"last {_fmt(data[-1])}, min {_fmt(data.min(axis=0))}, max {_fmt(data.max(axis=0))}")
-    if save:
-        click.echo(f"saved {len(save_taps)} signals to {save}")
-    if recorder:
-        click.echo(f"recorded {len(recorder.taps)} signals to {recorder.path} "
-                   f"({recorder.path.stat().st_size / 1e6:.2f} MB)")
+        lines.append(f"stopped by the graph at sample {result.samples}")
+    if show_taps:
+        for name, data in result.signals.items():
+            if data.size and tuple(name.rsplit(".", 1)) in report.saved:
+                lines.append(f"  {name}: {len(data)} samples @ {result.rates[name]:g} Hz, last {_fmt(data[-1])}, "
+                             f"min {_fmt(data.min(axis=0))}, max {_fmt(data.max(axis=0))}")
+    if report.save_path:
+        lines.append(f"saved {len(report.saved)} signals to {report.save_path}")
+    if report.recorder:
+        path = report.recorder.path
+        lines.append(f"recorded {len(report.recorder.taps)} signals to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return lines
 
 
 def parse_speed(text) -> float | None:
@@ -179,29 +159,6 @@ def parse_speed(text) -> float | None:
     if not value > 0:
         raise UserError(f"--speed {text}: expected a positive number or 'max'", allowed="max, 1, 0.5, 10, …")
     return value
-
-
-def parse_change(text: str, model):
-    """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
-    from .errors import Loc
-    from .changes import ParamChange
-    from .yamlsource import parse_value_text
-    head, sep, value_text = text.partition("=")
-    when, colon, target = head.partition(":")
-    block, dot, param = target.rpartition(".")
-    try:
-        seconds = float(when)
-    except ValueError:
-        seconds = -1.0
-    if not (sep and colon and dot) or seconds < 0:
-        raise UserError(f"--change {text!r}: expected T:BLOCK.PARAM=VALUE (T in seconds ≥ 0)",
-                        loc=Loc("--change"), allowed="e.g. --change 5:law.k1=20")
-    if block not in model.blocks:
-        from .errors import did_you_mean, one_of
-        raise UserError(f"--change {text!r}: no block named '{block}'", loc=Loc("--change"),
-                        allowed=one_of(model.blocks), hint=did_you_mean(block, model.blocks))
-    value = parse_value_text(value_text, f"--change {text}")
-    return ParamChange(int(round(seconds * model.base_rate)), block, param, value)
 
 
 def _fmt(x) -> str:
@@ -454,36 +411,9 @@ def calibrate(graph, subject, rest, maximum, fs, resample, signal, seconds, sett
 
 
 # ------------------------------------------------------------------ nodes over zenoh
-def _runs_over_zenoh(model, in_process, over_zenoh, threads) -> bool:
-    """Several nodes run over zenoh (one process each); one node runs in-process, unless asked."""
-    chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
-                                      ("--threads", threads)) if flag]
-    if len(chosen) > 1:
-        raise UserError(f"{' and '.join(chosen)} exclude each other", allowed="one of them")
-    if in_process:
-        return False
-    return bool(over_zenoh or threads or len(model.nodes) > 1)
-
-
 def _live_options(model, speed):
     from .transport.plan import LiveOptions
     return LiveOptions.from_graph(getattr(model.flat, "live", None), speed)
-
-
-def _run_over_zenoh(model, graph, samples, t0, *, taps, recorder, speed, changes, change_texts,
-                    set_args, profile, frame, threads):
-    from .transport.launcher import run_over_zenoh
-    result, launcher = run_over_zenoh(
-        model, graph=graph, samples=samples, taps=taps, recorder=recorder, speed=speed,
-        changes=changes, change_texts=list(change_texts), set_args=list(set_args), profile=profile,
-        frame_option=frame, threads=threads, live=_live_options(model, speed))
-    return launcher, result, launcher.ready_at - t0
-
-
-def _zenoh_summary(result, launcher) -> str:
-    how = "threads of this process" if launcher.threads else "processes"
-    return (f"over zenoh: {len(launcher.model.nodes)} node(s) in {how}, session {result.session}; "
-            f"gaps {result.gaps}, late frames {result.late}, rejected messages {result.rejected}")
 
 
 def _zenoh_options(f):
@@ -541,6 +471,7 @@ def node(graph, node_name, session, connect, listen, mode, connect_timeout, dura
     from .transport.node_runner import NodeRunner
     from .transport.participant import install_signal_handlers
     from .transport.plan import RunPlan
+    from .runner import parse_change
     tls = _tls(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name)
     model = load_model(graph, set_args=list(set_args), profile=profile, frame=frame)
     if node_name not in model.nodes:

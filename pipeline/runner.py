@@ -1,0 +1,148 @@
+"""Running a graph the way `rehabflow run` does, as a library call a notebook can make.
+
+`run(graph, ...)` validates the graph, sets up what the run should keep (taps, an .npz, an
+MCAP recording), places its nodes (one process per node over zenoh, threads, or all in this
+process) and runs it; the `RunReport` it returns holds the result and what the command prints.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .changes import ParamChange
+from .errors import Loc, UserError, did_you_mean, one_of
+from .recording import Recorder, default_path
+from .runtime import Result, Session, resolve_signal
+from .transport.launcher import run_over_zenoh
+from .transport.plan import LiveOptions
+from .validation import Model, load_model
+from .yamlsource import parse_value_text
+
+#: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
+#: else this process; "in-process" (no zenoh), "processes" (even for one node), "threads"
+PLACEMENTS = ("auto", "in-process", "processes", "threads")
+
+
+@dataclass
+class RunReport:
+    """What a run did: its result, how it started, where its outputs went."""
+
+    model: Model
+    result: Result
+    frame: int                        # samples per frame the run used
+    startup_seconds: float            # from the call to the first sample
+    kernels: dict                     # compile_seconds, cached (every kernel from the cache)
+    placement: str                    # "in-process", "processes" or "threads"
+    saved: list = field(default_factory=list)        # signals written to save (block, port)
+    save_path: Path | None = None
+    recorder: Recorder | None = None
+    session: str | None = None        # the zenoh session id (None in-process)
+    nodes: int = 1
+
+    @property
+    def simulated_seconds(self) -> float:
+        return self.result.samples / self.model.base_rate
+
+    @property
+    def speed(self) -> float:
+        """Sample-clock seconds per wall second of the run loop."""
+        return self.simulated_seconds / self.result.seconds if self.result.seconds > 0 else float("inf")
+
+
+def run(graph: str | Path | dict | Model, *, duration: float | None = None, frame: int | None = None,
+        set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
+        speed: float | None = None, changes=(), record: str | Path | None = None, record_taps=(),
+        placement: str = "auto", argv=()) -> RunReport:
+    """Run a graph (a file, an in-memory mapping, or a validated Model).
+
+    duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
+    frame (results never depend on it); taps: the signals to keep ("block.port"; default: all
+    when saving); save: an .npz to write them to; speed: pace at this multiple of real time
+    (None: as fast as possible); changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path,
+    or "auto" for recordings/<graph>-<time>.mcap; record_taps: the signals to record (default:
+    all); placement: one of PLACEMENTS; argv: the command line, kept in the recording.
+    """
+    if placement not in PLACEMENTS:
+        raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
+    if duration is not None and not duration > 0:
+        raise UserError(f"--duration must be positive, got {duration}")
+    t0 = time.perf_counter()
+    model = graph if isinstance(graph, Model) else load_model(graph, set_args=list(set_args),
+                                                                profile=profile, frame=frame)
+    seconds = duration if duration is not None else model.duration
+    if seconds is None:
+        raise UserError(f"{_label(graph, model)}: no duration; give --duration SECONDS or 'duration:' "
+                        "in the graph")
+    samples = int(round(seconds * model.base_rate))
+    scheduled = [parse_change(text, model) for text in changes]
+    all_signals = model.signals()
+    saved = [resolve_signal(model, t, "--tap") for t in taps] if taps else (all_signals if save else [])
+    recorder = None
+    if record is not None:
+        recorded = [resolve_signal(model, t, "--record-taps") for t in record_taps] or all_signals
+        path = default_path(model.name) if record == "auto" else Path(record)
+        run_info = {"set": list(set_args), "profile": profile, "frame": frame, "duration": seconds,
+                    "speed": speed, "changes": list(changes), "argv": list(argv)}
+        recorder = Recorder(path, model, run_info, taps=recorded)
+    elif record_taps:
+        raise UserError("--record-taps needs --record")
+    wanted = set(saved) | set(recorder.taps if recorder else [])
+    kept = [s for s in all_signals if s in wanted]
+    where = _placement(model, placement)
+    if where == "in-process":
+        session = Session(model, taps=kept, frame=frame)
+        startup = time.perf_counter() - t0
+        result = session.run(samples, speed=speed, changes=scheduled, keep=bool(save or taps),
+                             listeners=[recorder] if recorder else [])
+        report = RunReport(model, result, session.frame, startup, dict(session.startup), where)
+    else:
+        if isinstance(graph, (dict, Model)):
+            raise UserError("a graph given in memory runs in this process only: its nodes' processes "
+                            "read the graph file", hint="write it to a file, or use placement='in-process'")
+        result, launcher = run_over_zenoh(
+            model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
+            changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
+            frame_option=frame, threads=where == "threads",
+            live=LiveOptions.from_graph(model.flat.live, speed))
+        report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
+                           where, session=result.session, nodes=len(model.nodes))
+    report.saved, report.recorder = saved, recorder
+    if save:
+        report.save_path = Path(save)
+        report.save_path.parent.mkdir(parents=True, exist_ok=True)
+        result.save(report.save_path, names={f"{b}.{p}" for b, p in saved})
+    return report
+
+
+def _placement(model: Model, placement: str) -> str:
+    """Several nodes run over zenoh (one process each); one node runs in-process, unless asked."""
+    if placement != "auto":
+        return placement
+    return "processes" if len(model.nodes) > 1 else "in-process"
+
+
+def _label(graph, model: Model) -> str:
+    return str(graph) if isinstance(graph, (str, Path)) else model.name
+
+
+def parse_change(text: str, model: Model) -> ParamChange:
+    """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
+    head, sep, value_text = text.partition("=")
+    when, colon, target = head.partition(":")
+    block, dot, param = target.rpartition(".")
+    try:
+        seconds = float(when)
+    except ValueError:
+        seconds = -1.0
+    if not (sep and colon and dot) or seconds < 0:
+        raise UserError(f"--change {text!r}: expected T:BLOCK.PARAM=VALUE (T in seconds ≥ 0)",
+                        loc=Loc("--change"), allowed="e.g. --change 5:law.k1=20")
+    if block not in model.blocks:
+        raise UserError(f"--change {text!r}: no block named '{block}'", loc=Loc("--change"),
+                        allowed=one_of(model.blocks), hint=did_you_mean(block, model.blocks))
+    value = parse_value_text(value_text, f"--change {text}")
+    return ParamChange(int(round(seconds * model.base_rate)), block, param, value)
+
+
+__all__ = ["PLACEMENTS", "RunReport", "parse_change", "run"]
