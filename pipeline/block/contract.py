@@ -267,12 +267,23 @@ class IOBlock(Block):
     a source's `produce(k0, n)` returns, per output port, its samples for base-rate samples
     k0 … k0+n-1 (rows = the port's ticks in that range) before the kernel runs; a sink's
     `consume(k0, n, frames)` receives its inputs' samples after the kernel has run. A block is
-    either a source (no inputs) or a sink (no outputs). `open(ctx)` runs before the first frame
-    and `close()` after the last, also when the run fails.
+    either a source (no inputs) or a sink (no outputs).
+
+    Life cycle, the same in every run (in-process or a node over zenoh, simulated or live):
+    `live_check(ctx)` before anything opens when the run is live (a device that must exist, a
+    safe value that must be declared: raise ParamError); `open(ctx)` before the first frame;
+    frames; then, however the run ends (its last sample, a stop, an error, Ctrl-C, SIGTERM),
+    `safe()` — an actuator's outputs go to their safe state first — and `close()`. `status()`
+    describes the block's state while it runs (the terminal, `rehabflow status`).
     """
 
     io = True
     sample_time = "inherited from the inputs (sinks), or the base rate / rate: (sources)"
+    #: it drives something attached to the world (a valve, a stimulator): its safe state matters
+    actuator: ClassVar[bool] = False
+
+    def live_check(self, ctx: BlockContext) -> None:
+        """Rules that hold only for a live run (the device, its safe value); raise ParamError."""
 
     def open(self, ctx: BlockContext) -> None:
         self.ctx = ctx
@@ -283,8 +294,18 @@ class IOBlock(Block):
     def consume(self, k0: int, n: int, frames: dict) -> None:
         pass
 
+    def safe(self) -> None:
+        """Put the block's outputs in their safe state now (valves vented, stimulation off).
+        Called once however a run ends, before close(); it must not raise (it may be called
+        when open() failed half-way)."""
+
     def close(self) -> None:
         pass
+
+    def status(self) -> dict:
+        """A few facts about the block's state for the terminal and `rehabflow status`, e.g.
+        {"state": "acquiring", "late": 0}; plain JSON values."""
+        return {}
 
     def feedthrough(self) -> dict[str, bool]:
         return {p.name: True for p in self.ports()[0]}

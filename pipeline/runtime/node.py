@@ -66,11 +66,34 @@ class Node:
             self._io_call(info, info.inst.open, info.ctx)
 
     def close(self) -> None:
+        """However the run ended: every I/O block to its safe state (actuators first), then
+        closed. Neither step may stop the others."""
+        ordered = sorted(self.plan.io_blocks, key=lambda info: not info.cls.actuator)
+        for step in ("safe", "close"):
+            for info in ordered:
+                try:
+                    getattr(info.inst, step)()
+                except Exception:  # reaching every block matters more than one's error
+                    pass
+
+    def live_check(self) -> None:
+        """Before a live run opens anything: each I/O block's live-only rules (UserError)."""
         for info in self.plan.io_blocks:
             try:
-                info.inst.close()
-            except Exception:  # closing must reach every block
-                pass
+                info.inst.live_check(info.ctx)
+            except ParamError as exc:
+                raise UserError(f"block '{info.name}' ({info.cls.type}) cannot run live: {exc.message}",
+                                loc=info.flat.loc, block=info.name, allowed=exc.allowed) from None
+
+    def io_status(self) -> dict:
+        """The state of each I/O block ("block" -> its status() dict)."""
+        out = {}
+        for info in self.plan.io_blocks:
+            try:
+                out[info.name] = info.inst.status()
+            except Exception as exc:     # a status query must never disturb the run
+                out[info.name] = {"state": f"status failed: {type(exc).__name__}"}
+        return out
 
     def _io_call(self, info, fn, *args):
         try:
