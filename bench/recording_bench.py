@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pipeline.validation import load_model          # noqa: E402
-from pipeline.recording import Recorder, load  # noqa: E402
+from pipeline.recording import load            # noqa: E402
+from pipeline.recording.writer import Recorder  # noqa: E402
 from pipeline.replay import plan_replay        # noqa: E402
 from pipeline.runtime import Session           # noqa: E402
 

@@ -205,13 +205,8 @@ def _recorded_phase(flat, path: Path, fs, resample, signal, scratch: Path) -> tu
 
 def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
     """The recorded EMG of an MCAP session, as an .npz (in `scratch`) the file backend reads."""
-    try:
-        from . import recording
-    except ImportError:
-        raise UserError(f"{path}: reading calibration phases from an MCAP recording is not yet "
-                        "supported (it comes with the recording issue)", loc=Loc(str(path)),
-                        hint="export the phase as .npz (signal, fs), .npy or .csv") from None
-    sig = recording.load(path)[signal or f"{source}.out"]
+    from .recording import load     # here: mcap loads only when a phase is an MCAP recording
+    sig = load(path)[signal or f"{source}.out"]
     out = scratch / f"{path.stem}-{len(list(scratch.iterdir()))}.npz"
     np.savez(out, signal=np.asarray(sig.data, dtype=np.float64), fs=float(sig.rate))
     return out

@@ -122,7 +122,7 @@ def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, r
     save_taps = [resolve_signal(model, t, "--tap") for t in taps] if taps else (all_signals if save else [])
     recorder = None
     if record is not None:
-        from .recording import Recorder, default_path
+        from .recording.writer import Recorder, default_path
         wanted = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
         record_set = [resolve_signal(model, t, "--record-taps") for t in wanted] or all_signals
         path = default_path(model.name) if record == "auto" else Path(record)
@@ -265,34 +265,17 @@ def inspect(recording, no_graph):
 @click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="only these signals")
 @click.option("-o", "--output", type=click.Path(), help="output file (npz) or folder (csv)")
 def export(recording, fmt, taps, output):
-    import numpy as np
+    from .recording.export import default_output, selected, write_csv, write_npz
     rec = _load_recording(recording)
-    names = list(taps) or list(rec.signals)
-    for name in names:
-        rec[name]      # a clear error for an unknown signal
-    stem = Path(recording).with_suffix("")
-    out = Path(output) if output else (stem.with_suffix(".npz") if fmt == "npz" else Path(f"{stem}-csv"))
+    names = selected(rec, taps)
+    out = Path(output) if output else default_output(recording, fmt)
     if out.exists() and fmt == "npz":
         raise UserError(f"{out} exists; choose another name with -o")
     if fmt == "npz":
-        arrays = {}
-        for name in names:
-            sig = rec.signals[name]
-            arrays[name] = sig.data
-            arrays[f"{name}@rate"] = np.float64(sig.rate)
-            arrays[f"{name}@index"] = sig.index
-        np.savez(out, **arrays)
+        write_npz(rec, out, names)
         click.echo(f"wrote {len(names)} signals to {out}")
         return
-    out.mkdir(parents=True, exist_ok=True)
-    for name in names:
-        sig = rec.signals[name]
-        data = sig.data.reshape(len(sig.data), -1)
-        cols = [name] if sig.width == 1 else [f"{name}[{j}]" for j in range(sig.width)]
-        table = np.column_stack([sig.index, sig.t, data.astype(np.float64)])
-        target = out / f"{name}.csv"
-        np.savetxt(target, table, delimiter=",", header=",".join(["index", "t"] + cols), comments="",
-                   fmt=["%d", "%.9g"] + ["%.17g"] * sig.width)
+    write_csv(rec, out, names)
     click.echo(f"wrote {len(names)} CSV files to {out}/")
 
 
@@ -300,7 +283,7 @@ def export(recording, fmt, taps, output):
 @click.argument("recording", type=click.Path())
 @click.option("-o", "--output", type=click.Path(), help="output file (default: NAME-repaired.mcap)")
 def repair(recording, output):
-    from .recording import repair as repair_file
+    from .recording.repair import repair as repair_file
     out, rec = repair_file(recording, output)
     what = rec.recovered or "the file was complete"
     click.echo(f"{recording}: {what}")
@@ -312,7 +295,7 @@ def repair(recording, output):
 @click.argument("b", type=click.Path())
 @click.option("--tolerance", type=float, default=0.0, show_default=True, help="absolute tolerance")
 def diff(a, b, tolerance):
-    from .recording import diff as diff_recordings
+    from .recording.diff import diff as diff_recordings
     ra, rb = _load_recording(a), _load_recording(b)
     rows, origin = diff_recordings(ra, rb, tolerance)
     same = sum(r.status == "same" for r in rows)
@@ -344,7 +327,8 @@ def diff(a, b, tolerance):
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
 def replay(recording, graph, maps, speed, set_args, record, frame):
-    from .recording import Recorder, default_path, load_cached
+    from .recording import load_cached
+    from .recording.writer import Recorder, default_path
     from .replay import plan_replay
     from .runtime import Session
     pace = parse_speed(speed)

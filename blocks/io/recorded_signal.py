@@ -17,7 +17,7 @@ class RecordedSignal(IOBlock):
     sample_time = "the recorded rate of its signals (set by replay)"
 
     def _recording(self):
-        from pipeline.recording import load_cached
+        from pipeline.recording import load_cached   # here: mcap loads only for graphs that replay
         return load_cached(self.p.recording)
 
     def ports(self):

@@ -13,7 +13,10 @@ import pytest
 
 from pipeline.errors import UserError
 from pipeline.validation import load_model
-from pipeline.recording import Recorder, diff, load, repair
+from pipeline.recording import load
+from pipeline.recording.diff import diff
+from pipeline.recording.repair import repair
+from pipeline.recording.writer import Recorder
 from pipeline.replay import plan_replay
 from pipeline.changes import ParamChange
 from pipeline.runtime import Session

@@ -10,7 +10,7 @@ N = 120
 
 def _recording() -> str:
     from pipeline.validation import load_model
-    from pipeline.recording import Recorder
+    from pipeline.recording.writer import Recorder
     from pipeline.runtime import Session
     path = Path(tempfile.mkdtemp(prefix="rehabflow-examples-")) / "noise.mcap"
     g = {"graph": "noise", "rate": 1000.0,
