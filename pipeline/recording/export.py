@@ -16,7 +16,7 @@ from .reader import Recording
 def selected(rec: Recording, names=()) -> list[str]:
     """The signals to export: `names`, each checked (an unknown one is a UserError naming the
     closest), or every signal of the recording."""
-    names = list(names) or list(rec.signals)
+    names = list(names) or list(rec)
     for name in names:
         rec[name]      # a clear error for an unknown signal
     return names

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,9 +49,13 @@ class Signal:
 
 
 @dataclass
-class Recording:
-    """A loaded recording: its signals by name ("block.port"), with the session's metadata,
-    attachments and parameter changes beside them."""
+class Recording(Mapping):
+    """A loaded recording: a mapping of signal names ("block.port") to `Signal`s, with the
+    session's metadata, attachments and parameter changes beside it.
+
+    `rec["lp.out"]`, `for name in rec`, `"lp.out" in rec`, `len(rec)`, `rec.items()` work as on
+    a dict (`rec.signals` is that dict); an unknown name is a UserError naming the closest one.
+    """
 
     path: str
     session: str
@@ -70,6 +75,19 @@ class Recording:
         except KeyError:
             raise UserError(f"{self.path} has no signal '{name}'", loc=Loc(self.path),
                             allowed=one_of(self.signals), hint=did_you_mean(name, self.signals)) from None
+
+    def __iter__(self):
+        return iter(self.signals)
+
+    def __len__(self) -> int:
+        return len(self.signals)
+
+    # Mapping's own `in` and get() expect a KeyError from __getitem__, which raises UserError
+    def __contains__(self, name) -> bool:
+        return name in self.signals
+
+    def get(self, name, default=None):
+        return self.signals.get(name, default)
 
     @property
     def graph_name(self) -> str:
