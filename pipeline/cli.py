@@ -327,44 +327,31 @@ def diff(a, b, tolerance):
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
 def replay(recording, graph, maps, speed, set_args, record, frame):
-    from .recording import load_cached
-    from .recording.writer import Recorder, default_path
-    from .replay import plan_replay
-    from .runtime import Session
+    from .recording.writer import default_path
+    from .replay import plan_replay, replay_run_info, run_replay
     pace = parse_speed(speed)
     rec = _load_recording(recording)
-    load_cached(recording)
     plan = plan_replay(rec, graph, maps, set_args)
     model = plan.model
-    if frame is None and pace is None and len(model.nodes) == 1:
-        frame = max(model.frame, int(round(0.5 * model.base_rate)))   # results never depend on it
     if frame is not None and frame < 1:
         raise UserError(f"--frame must be ≥ 1, got {frame}")
     for block, ports in plan.substituted.items():
         click.echo(f"source {block}: " + ", ".join(f"{p} <- {n}" for p, n in ports.items()))
-    recorder = None
-    taps = model.signals()
+    path = None
     if record is not None:
         path = default_path(model.name) if record == "auto" else Path(record)
-        recorder = Recorder(path, model, {"replay_of": str(recording), "graph": graph, "set":
-                                          rec.run_options.get("set", []) + list(set_args),
-                                          "map": list(maps), "speed": speed}, taps=taps)
-    session = Session(model, taps=taps, frame=frame)
-    result = session.run(plan.samples, speed=pace, changes=rec.changes,
-                         listeners=[recorder] if recorder else [])
+    outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
+                         run_info=replay_run_info(recording, rec, graph, maps, set_args, speed))
+    result = outcome.run
     sim = result.samples / model.base_rate
     click.echo(f"replayed {result.samples} samples ({sim:g} s) through {plan.graph_label} in "
                f"{result.seconds:.3f} s = {sim / max(result.seconds, 1e-9):,.0f}× real time")
-    compared = differ = 0
-    for name, data in result.signals.items():
-        if name in rec.signals and rec.signals[name].data.shape == data.shape:
-            compared += 1
-            if rec.signals[name].data.tobytes() != data.tobytes():
-                differ += 1
-                click.echo(f"  {name}: differs from the recording")
-    click.echo(f"{compared - differ} of {compared} recorded channels reproduced bit for bit")
-    if recorder:
-        click.echo(f"recorded the replay to {recorder.path}")
+    for name in outcome.differing:
+        click.echo(f"  {name}: differs from the recording")
+    click.echo(f"{len(outcome.compared) - len(outcome.differing)} of {len(outcome.compared)} recorded channels "
+               "reproduced bit for bit")
+    if outcome.recorded_to:
+        click.echo(f"recorded the replay to {outcome.recorded_to}")
 
 
 @cli.group(invoke_without_command=True, help="List block types by domain; 'blocks show TYPE' documents one.")

@@ -5,6 +5,12 @@ sensors: blocks with `acquisition = True`), matched by block and port name, or f
 named with `--map recorded.port=graph.port`. Everything downstream is computed again, so the
 unchanged graph reproduces every recorded output bit for bit and an edited graph changes only
 what lies downstream of the edit.
+
+    result = replay("recordings/emg_intent-sample.mcap", set_args=["chain.threshold.level=0.45"])
+    result.differing          # the recorded channels the edit changed
+
+`replay` is `plan_replay` (which graph, which sources, how many samples) followed by
+`run_replay` (run it, compare every recorded channel byte for byte).
 """
 from __future__ import annotations
 
@@ -14,17 +20,91 @@ from pathlib import Path
 
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
 from .graphfile import FlatGraph, load_graph
+from .recording import Recording, load
+from .recording.writer import Recorder
+from .registry import load_library
+from .runtime import Result, Session
 from .validation import Model, validate
-from .recording import Recording
 
 
 @dataclass
 class ReplayPlan:
+    """What a replay runs: the graph with recorded sources substituted, for how many samples."""
+
     model: Model
     substituted: dict        # graph block -> {port: recorded signal}
     samples: int
     graph_label: str
     unchanged: bool
+
+
+@dataclass
+class ReplayResult:
+    """A replay's run, and how its outputs compare with the recorded channels, bit for bit."""
+
+    plan: ReplayPlan
+    run: Result
+    compared: list           # recorded channels the replay also computed, in the same shape
+    differing: list          # those of them whose bytes differ
+    recorded_to: Path | None = None
+
+    @property
+    def reproduced(self) -> bool:
+        return not self.differing
+
+
+def replay(recording, graph=None, maps=(), set_args=(), speed: float | None = None,
+           frame: int | None = None, record_to=None) -> ReplayResult:
+    """Replay a recording (a path) through its graph or the edited `graph`, and compare.
+
+    maps: "RECORDED.PORT=BLOCK.PORT" substitutions beyond the acquisition blocks; set_args:
+    --set assignments applied after the recorded ones; speed: times real time (None: as fast as
+    possible); record_to: also record the replay to this new MCAP file.
+    """
+    rec = load(recording)
+    plan = plan_replay(rec, graph, maps, set_args)
+    return run_replay(plan, rec, speed=speed, frame=frame, record_to=record_to,
+                      run_info=replay_run_info(recording, rec, graph, maps, set_args, speed))
+
+
+def replay_run_info(recording, rec: Recording, graph, maps, set_args, speed) -> dict:
+    """The run options a recording of the replay carries (its "rehabflow.recording" run_options)."""
+    return {"replay_of": str(recording), "graph": None if graph is None else str(graph),
+            "set": rec.run_options.get("set", []) + list(set_args), "map": list(maps), "speed": speed}
+
+
+def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, frame: int | None = None,
+               record_to=None, run_info: dict | None = None) -> ReplayResult:
+    """Run a planned replay (with the recorded parameter changes) and compare its outputs with
+    the recording. frame: samples per frame (default: the graph's; as fast as possible on one
+    node, 0.5 s of samples; results never depend on it)."""
+    model = plan.model
+    if frame is None and speed is None and len(model.nodes) == 1:
+        frame = max(model.frame, int(round(0.5 * model.base_rate)))
+    taps = model.signals()
+    recorder = None
+    if record_to is not None:
+        recorder = Recorder(Path(record_to), model, run_info or {}, taps=taps)
+    result = Session(model, taps=taps, frame=frame).run(plan.samples, speed=speed, changes=rec.changes,
+                                                        listeners=[recorder] if recorder else [])
+    compared, differing = compare_with_recording(rec, result.signals)
+    return ReplayResult(plan, result, compared, differing, recorder.path if recorder else None)
+
+
+def compare_with_recording(rec: Recording, signals: dict) -> tuple[list, list]:
+    """(compared, differing): the recorded channels among `signals` in the same shape, and those
+    whose bytes differ."""
+    compared, differing = [], []
+    for name, data in signals.items():
+        if name not in rec:
+            continue
+        recorded = rec[name].data
+        if recorded.shape != data.shape:
+            continue
+        compared.append(name)
+        if recorded.tobytes() != data.tobytes():
+            differing.append(name)
+    return compared, differing
 
 
 def extract_graph(rec: Recording, folder: Path) -> tuple[Path, Path | None]:
@@ -45,6 +125,8 @@ def extract_graph(rec: Recording, folder: Path) -> tuple[Path, Path | None]:
 
 
 def plan_replay(rec: Recording, graph=None, maps=(), set_args=(), frame=None) -> ReplayPlan:
+    """Plan the replay of `rec` through its recorded graph (graph None) or the edited `graph`:
+    substitute the recorded sources, check them against the graph, count the samples."""
     options = rec.run_options
     recorded_sets = list(options.get("set", []))
     workdir = Path(tempfile.mkdtemp(prefix="rehabflow-replay-"))
@@ -56,7 +138,6 @@ def plan_replay(rec: Recording, graph=None, maps=(), set_args=(), frame=None) ->
     if options.get("profile"):
         profile = str(recorded_profile) if recorded_profile else options["profile"]
     sets = recorded_sets + list(set_args)
-    from .registry import load_library
     types = load_library()
     errors = Diagnostics()
     flat = load_graph(source, set_args=sets, profile=profile, is_type=lambda t: t in types, errors=errors)
