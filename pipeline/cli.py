@@ -337,6 +337,9 @@ def replay(recording, graph, maps, speed, set_args, record, frame):
         raise UserError(f"--frame must be ≥ 1, got {frame}")
     for block, ports in plan.substituted.items():
         click.echo(f"source {block}: " + ", ".join(f"{p} <- {n}" for p, n in ports.items()))
+    if plan.recovered_samples is not None:
+        click.echo(f"the recording ends at sample {plan.samples} ({plan.samples / model.base_rate:g} s of "
+                   "sample clock): replaying what was recovered")
     path = None
     if record is not None:
         path = default_path(model.name) if record == "auto" else Path(record)

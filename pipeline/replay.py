@@ -10,7 +10,8 @@ what lies downstream of the edit.
     result.differing          # the recorded channels the edit changed
 
 `replay` is `plan_replay` (which graph, which sources, how many samples) followed by
-`run_replay` (run it, compare every recorded channel byte for byte).
+`run_replay` (run it, compare every recorded channel byte for byte). A recording cut short by
+a crash replays what its sources still hold (`ReplayPlan.recovered_samples`).
 """
 from __future__ import annotations
 
@@ -36,6 +37,8 @@ class ReplayPlan:
     samples: int
     graph_label: str
     unchanged: bool
+    recovered_samples: int | None = None    # a truncated recording: the base-rate samples its
+                                            # substituted sources still hold (samples ≤ this)
 
 
 @dataclass
@@ -93,12 +96,15 @@ def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, fra
 
 def compare_with_recording(rec: Recording, signals: dict) -> tuple[list, list]:
     """(compared, differing): the recorded channels among `signals` in the same shape, and those
-    whose bytes differ."""
+    whose bytes differ. Of a truncated recording, the rows both hold are compared."""
     compared, differing = [], []
     for name, data in signals.items():
         if name not in rec:
             continue
         recorded = rec[name].data
+        if rec.truncated and recorded.shape[1:] == data.shape[1:]:
+            rows = min(len(recorded), len(data))
+            recorded, data = recorded[:rows], data[:rows]
         if recorded.shape != data.shape:
             continue
         compared.append(name)
@@ -150,8 +156,20 @@ def plan_replay(rec: Recording, graph=None, maps=(), set_args=(), frame=None) ->
     _check_compatible(rec, original, substitutions)
     model = validate(_substitute(flat, rec, original, substitutions))
     samples = int(rec.metadata.get("rehabflow.end", {}).get("samples") or round(rec.duration * rec.base_rate))
+    recovered = _recovered_samples(rec, model, substitutions) if rec.truncated else None
+    if recovered is not None:
+        samples = min(samples, recovered)
     label = f"the recorded graph {rec.info.get('graph_file')}" if unchanged else str(graph)
-    return ReplayPlan(model, substitutions, samples, label, unchanged)
+    return ReplayPlan(model, substitutions, samples, label, unchanged, recovered)
+
+
+def _recovered_samples(rec: Recording, model: Model, subs: dict) -> int | None:
+    """The base-rate samples the substituted sources of a truncated recording still cover
+    (None when nothing is substituted): a signal at 1/ratio of the base rate covers ratio
+    base-rate samples per recorded sample."""
+    covered = [len(rec[name].index) * int(round(model.base_rate / rec[name].rate))
+               for ports in subs.values() for name in ports.values()]
+    return min(covered, default=None)
 
 
 def _substitutions(rec: Recording, model: Model, maps) -> dict:
