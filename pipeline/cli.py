@@ -9,6 +9,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import click
@@ -212,8 +213,8 @@ def _fmt(x) -> str:
 
 
 # ------------------------------------------------------------------------- recordings
+# (each command imports its module when it runs: the CLI starts without mcap, numpy or numba)
 def _load_recording(path):
-    import warnings
     from .recording import load
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
