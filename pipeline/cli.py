@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import click
@@ -169,8 +170,8 @@ def _fmt(x) -> str:
 
 
 # ------------------------------------------------------------------------- recordings
+# (each command imports its module when it runs: the CLI starts without mcap, numpy or numba)
 def _load_recording(path):
-    import warnings
     from .recording import load
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -222,34 +223,17 @@ def inspect(recording, no_graph):
 @click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="only these signals")
 @click.option("-o", "--output", type=click.Path(), help="output file (npz) or folder (csv)")
 def export(recording, fmt, taps, output):
-    import numpy as np
+    from .recording.export import default_output, selected, write_csv, write_npz
     rec = _load_recording(recording)
-    names = list(taps) or list(rec.signals)
-    for name in names:
-        rec[name]      # a clear error for an unknown signal
-    stem = Path(recording).with_suffix("")
-    out = Path(output) if output else (stem.with_suffix(".npz") if fmt == "npz" else Path(f"{stem}-csv"))
+    names = selected(rec, taps)
+    out = Path(output) if output else default_output(recording, fmt)
     if out.exists() and fmt == "npz":
         raise UserError(f"{out} exists; choose another name with -o")
     if fmt == "npz":
-        arrays = {}
-        for name in names:
-            sig = rec.signals[name]
-            arrays[name] = sig.data
-            arrays[f"{name}@rate"] = np.float64(sig.rate)
-            arrays[f"{name}@index"] = sig.index
-        np.savez(out, **arrays)
+        write_npz(rec, out, names)
         click.echo(f"wrote {len(names)} signals to {out}")
         return
-    out.mkdir(parents=True, exist_ok=True)
-    for name in names:
-        sig = rec.signals[name]
-        data = sig.data.reshape(len(sig.data), -1)
-        cols = [name] if sig.width == 1 else [f"{name}[{j}]" for j in range(sig.width)]
-        table = np.column_stack([sig.index, sig.t, data.astype(np.float64)])
-        target = out / f"{name}.csv"
-        np.savetxt(target, table, delimiter=",", header=",".join(["index", "t"] + cols), comments="",
-                   fmt=["%d", "%.9g"] + ["%.17g"] * sig.width)
+    write_csv(rec, out, names)
     click.echo(f"wrote {len(names)} CSV files to {out}/")
 
 
@@ -257,7 +241,7 @@ def export(recording, fmt, taps, output):
 @click.argument("recording", type=click.Path())
 @click.option("-o", "--output", type=click.Path(), help="output file (default: NAME-repaired.mcap)")
 def repair(recording, output):
-    from .recording import repair as repair_file
+    from .recording.repair import repair as repair_file
     out, rec = repair_file(recording, output)
     what = rec.recovered or "the file was complete"
     click.echo(f"{recording}: {what}")
@@ -269,7 +253,7 @@ def repair(recording, output):
 @click.argument("b", type=click.Path())
 @click.option("--tolerance", type=float, default=0.0, show_default=True, help="absolute tolerance")
 def diff(a, b, tolerance):
-    from .recording import diff as diff_recordings
+    from .recording.diff import diff as diff_recordings
     ra, rb = _load_recording(a), _load_recording(b)
     rows, origin = diff_recordings(ra, rb, tolerance)
     same = sum(r.status == "same" for r in rows)
@@ -301,43 +285,34 @@ def diff(a, b, tolerance):
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
 def replay(recording, graph, maps, speed, set_args, record, frame):
-    from .recording import Recorder, default_path, load_cached
-    from .replay import plan_replay
-    from .runtime import Session
+    from .recording.writer import default_path
+    from .replay import plan_replay, replay_run_info, run_replay
     pace = parse_speed(speed)
     rec = _load_recording(recording)
-    load_cached(recording)
     plan = plan_replay(rec, graph, maps, set_args)
     model = plan.model
-    if frame is None and pace is None and len(model.nodes) == 1:
-        frame = max(model.frame, int(round(0.5 * model.base_rate)))   # results never depend on it
     if frame is not None and frame < 1:
         raise UserError(f"--frame must be ≥ 1, got {frame}")
     for block, ports in plan.substituted.items():
         click.echo(f"source {block}: " + ", ".join(f"{p} <- {n}" for p, n in ports.items()))
-    recorder = None
-    taps = model.signals()
+    if plan.recovered_samples is not None:
+        click.echo(f"the recording ends at sample {plan.samples} ({plan.samples / model.base_rate:g} s of "
+                   "sample clock): replaying what was recovered")
+    path = None
     if record is not None:
         path = default_path(model.name) if record == "auto" else Path(record)
-        recorder = Recorder(path, model, {"replay_of": str(recording), "graph": graph, "set":
-                                          rec.run_options.get("set", []) + list(set_args),
-                                          "map": list(maps), "speed": speed}, taps=taps)
-    session = Session(model, taps=taps, frame=frame)
-    result = session.run(plan.samples, speed=pace, changes=rec.changes,
-                         listeners=[recorder] if recorder else [])
+    outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
+                         run_info=replay_run_info(recording, rec, graph, maps, set_args, speed))
+    result = outcome.run
     sim = result.samples / model.base_rate
     click.echo(f"replayed {result.samples} samples ({sim:g} s) through {plan.graph_label} in "
                f"{result.seconds:.3f} s = {sim / max(result.seconds, 1e-9):,.0f}× real time")
-    compared = differ = 0
-    for name, data in result.signals.items():
-        if name in rec.signals and rec.signals[name].data.shape == data.shape:
-            compared += 1
-            if rec.signals[name].data.tobytes() != data.tobytes():
-                differ += 1
-                click.echo(f"  {name}: differs from the recording")
-    click.echo(f"{compared - differ} of {compared} recorded channels reproduced bit for bit")
-    if recorder:
-        click.echo(f"recorded the replay to {recorder.path}")
+    for name in outcome.differing:
+        click.echo(f"  {name}: differs from the recording")
+    click.echo(f"{len(outcome.compared) - len(outcome.differing)} of {len(outcome.compared)} recorded channels "
+               "reproduced bit for bit")
+    if outcome.recorded_to:
+        click.echo(f"recorded the replay to {outcome.recorded_to}")
 
 
 @cli.group(invoke_without_command=True, help="List block types by domain; 'blocks show TYPE' documents one.")

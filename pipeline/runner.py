@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .changes import ParamChange
 from .errors import Loc, UserError, did_you_mean, one_of
-from .recording import Recorder, default_path
+from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
 from .transport.plan import LiveOptions
