@@ -175,7 +175,9 @@ def _instantiate(flat: FlatGraph, errors: Diagnostics) -> dict:
             continue
         declared_in = flat_block.loc.file
         folder = str(Path(declared_in).parent) if declared_in and not declared_in.startswith("<") else None
-        inst = cls(name, SimpleNamespace(**values), folder)
+        params = SimpleNamespace(**values)
+        cls = cls.implementation(params)       # a device backend may run as an I/O block
+        inst = cls(name, params, folder)
         try:
             ins, outs = inst.ports()
         except ParamError as exc:

@@ -26,6 +26,12 @@ returns those a configuration has. Its functions may take any of them: where the
 lacks one, an input reads zeros and an output is written to a buffer nobody reads, so one
 signature serves every configuration.
 
+**Backends.** A type whose configurations run differently (`emg_source` reading a DAQ channel
+at frame boundaries instead of sampling its input in the kernel) returns, from
+`implementation(params)`, the class that runs this configuration: an I/O block that declares
+`implements = TheType`, so it shares the type's name, parameters and documentation and is not
+registered itself.
+
 The class docstring is the block's documentation (first line: what it computes, with the paper's
 equation number; then the equation); `rehabflow blocks show TYPE` prints it with the ports,
 parameters, sample time, feedthrough and states, all read from the declaration.
@@ -100,6 +106,10 @@ class Block:
     #: ports" above); its compiled functions may take any of them
     optional_ports: ClassVar[tuple] = ()
 
+    #: set on a class that runs one configuration of another block type (its `implementation`):
+    #: it has that type's name and parameters and is not registered itself
+    implements: ClassVar[type | None] = None
+
     # the @compiled functions' argument names (inherited ones too), filled in by __init_subclass__
     _fn_args: ClassVar[dict] = {}
 
@@ -117,6 +127,9 @@ class Block:
                 raise TypeError(f"block class {cls.__name__}: mark {name}() @compiled (from "
                                 "pipeline.block): it is compiled into the node kernel")
         cls._fn_args = fn_args
+        if cls.implements is not None:      # one configuration of a registered type
+            cls.type, cls.domain, cls.params = cls.implements.type, cls.implements.domain, cls.implements.params
+            return
         if not cls.type:
             return  # an abstract intermediate class
         if "step" in cls._fn_args and ("output" in cls._fn_args or "update" in cls._fn_args):
@@ -129,6 +142,13 @@ class Block:
             raise TypeError(f"block type {cls.type} is defined twice "
                             f"({_REGISTRY[cls.type].__module__} and {cls.__module__})")
         _REGISTRY[cls.type] = cls
+
+    @classmethod
+    def implementation(cls, params: SimpleNamespace) -> type["Block"]:
+        """The class that runs a block of this type with these parameter values: the type
+        itself, unless a configuration runs differently (a device backend reads hardware at
+        frame boundaries: an I/O block whose `implements` is this type)."""
+        return cls
 
     def __init__(self, name: str, params: SimpleNamespace, folder: str | None = None):
         self.name = name
