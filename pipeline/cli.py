@@ -185,7 +185,7 @@ def parse_change(text: str, model):
     """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
     from .errors import Loc
     from .changes import ParamChange
-    from .yamlsource import parse_value_text
+    from .graph import parse_value_text
     head, sep, value_text = text.partition("=")
     when, colon, target = head.partition(":")
     block, dot, param = target.rpartition(".")

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Diagnostics, Loc, UserError, closest, did_you_mean, one_of
-from .yamlsource import Document, Ref, Template, load_file, load_text, parse_value_text
+from .graph.yamlsource import Document, Ref, Template, load_file, load_text, parse_value_text
 
 TOP_KEYS = ("graph", "rate", "frame", "duration", "profile", "doc", "blocks", "wires", "nodes",
             "params", "inputs", "outputs", "live")

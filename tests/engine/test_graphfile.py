@@ -12,7 +12,7 @@ import pytest
 from pipeline.errors import UserError
 from pipeline.graphfile import load_graph, parse_overrides
 from pipeline.validation import load_model
-from pipeline.yamlsource import Ref, Template, load_text, parse_plain_scalar
+from pipeline.graph import Ref, Template, load_text, parse_plain_scalar
 
 
 def write(folder: Path, name: str, text: str) -> Path:

@@ -20,7 +20,7 @@ from pipeline.cli import main as cli_main
 from pipeline.validation import coerce_param
 from pipeline.registry import load_library
 from pipeline.schema import graph_schema
-from pipeline.yamlsource import load_file, load_text, plain_data
+from pipeline.graph import load_file, load_text, plain_data
 
 ROOT = Path(__file__).resolve().parents[2]
 GRAPH_FILES = sorted(p for p in (ROOT / "graphs").rglob("*.yaml")

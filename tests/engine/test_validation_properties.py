@@ -24,7 +24,7 @@ from pipeline.compiler import plan_node
 from pipeline.errors import UserError
 from pipeline.validation import load_model
 from pipeline.registry import load_library
-from pipeline.yamlsource import load_text, plain_data
+from pipeline.graph import load_text, plain_data
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = {"graphs": ROOT / "graphs", "valid": ROOT / "tests" / "bad_graphs" / "valid"}

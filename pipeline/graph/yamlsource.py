@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from .errors import Diagnostic, Loc, UserError, register_source
+from ..errors import Diagnostic, Loc, UserError, register_source
 
 try:
     _Loader = yaml.CSafeLoader
