@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import Diagnostics, Loc, UserError, one_of
-from .graphfile import FlatGraph, load_graph
+from .graph import FlatGraph, load_graph
 
 REST_KEY, MAX_KEY = "emg_rest", "emg_max"
 RECORDING_SUFFIXES = (".npz", ".npy", ".csv")

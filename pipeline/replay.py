@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
-from .graphfile import FlatGraph, load_graph
+from .graph import FlatGraph, load_graph
 from .validation import Model, validate
 from .recording import Recording
 

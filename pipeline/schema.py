@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from .block import Param
-from .graphfile import TOP_KEYS
+from .graph import TOP_KEYS
 from .registry import load_library
 
 REF = {"type": "string", "pattern": r"^\$\{[^{}]+\}$", "description": "a ${name} reference"}

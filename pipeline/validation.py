@@ -22,7 +22,7 @@ import numpy as np
 
 from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
-from .graphfile import UNRESOLVED, FlatBlock, FlatGraph, load_graph
+from .graph import UNRESOLVED, FlatBlock, FlatGraph, load_graph
 
 RATE_TOLERANCE = 1e-9
 

@@ -10,9 +10,8 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import UserError
-from pipeline.graphfile import load_graph, parse_overrides
+from pipeline.graph import Ref, Template, load_graph, load_text, parse_overrides, parse_plain_scalar
 from pipeline.validation import load_model
-from pipeline.graph import Ref, Template, load_text, parse_plain_scalar
 
 
 def write(folder: Path, name: str, text: str) -> Path:
