@@ -114,6 +114,7 @@ def _graph_mapping(errors: Diagnostics, doc: Document) -> dict:
 
 
 def _settings(errors: Diagnostics, doc: Document, data: dict) -> _Settings:
+    """The graph's name, rate, frame, duration and live: as written, checked."""
     name = _required(errors, doc, data, "graph", str, "a name")
     rate = _required(errors, doc, data, "rate", (int, float), "a positive number [Hz]")
     if rate is not None and not 0 < rate < math.inf:

@@ -43,10 +43,12 @@ def _eliminate(assembly: Assembly, key: tuple, reported: set) -> None:
 
 
 def _is_port(end, key: tuple) -> bool:
+    """Whether a wire's end is the subsystem port key = (instance, port)."""
     return end.virtual and (end.block, end.port) == key
 
 
 def _port_title(assembly: Assembly, instance: str, port: str) -> str:
+    """How an error names a port: of a subsystem instance, or of the top graph itself."""
     if instance not in assembly.subsystem_ports:
         return f"input '{port}' of this graph"
     kind = "input" if port in assembly.subsystem_ports[instance].inputs else "output"
@@ -54,6 +56,7 @@ def _port_title(assembly: Assembly, instance: str, port: str) -> str:
 
 
 def _report_undriven(assembly: Assembly, instance: str, port: str, used_at: Loc) -> None:
+    """Report a port that wires leave (at used_at) but none drives."""
     if instance not in assembly.subsystem_ports:
         # a graph with inputs: run on its own; only an including graph can feed them
         assembly.errors.add(f"input '{port}' of this graph is not connected: a graph with "

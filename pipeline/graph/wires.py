@@ -45,6 +45,8 @@ def read_wires(assembly: Assembly, doc: Document, data: dict, wiring: WiringScop
 
 
 def _read_chain(assembly: Assembly, doc: Document, loc: Loc, chain, wiring: WiringScope) -> None:
+    """Add the wires of one chain `a -> b.port -> c`, written at loc: one between each element
+    and the next (an end whose other end is bad is kept as dangling)."""
     if not isinstance(chain, str):
         assembly.errors.add("a wire must be a chain like 'a -> b.port -> c'", loc,
                             allowed="a line of text: a -> b, a.port -> b.port, a -> b.in2 -> c")
@@ -174,6 +176,7 @@ def _subsystem_endpoints(assembly: Assembly, block: str, port: str | None, loc: 
 
 
 def _port_endpoint(block: str, port: str | None, loc: Loc) -> Endpoint | None:
+    """A port of a subsystem instance as an end of a wire (None for no port)."""
     return Endpoint(block, port, loc, virtual=True) if port is not None else None
 
 
