@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from .errors import Diagnostics, Loc, UserError, one_of
-from .graphfile import FlatGraph, load_graph
+from .graph import FlatGraph, load_graph
 from .registry import load_library
 from .runtime import Session
 from .validation import validate

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
-from .graphfile import FlatGraph, load_graph
+from .graph import FlatGraph, load_graph
 from .recording import Recording, load
 from .recording.writer import Recorder
 from .registry import load_library

@@ -12,12 +12,12 @@ from pathlib import Path
 
 from .changes import ParamChange
 from .errors import Loc, UserError, did_you_mean, one_of
+from .graph import parse_value_text
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
 from .transport.plan import LiveOptions
 from .validation import Model, load_model
-from .yamlsource import parse_value_text
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
 #: else this process; "in-process" (no zenoh), "processes" (even for one node), "threads"
