@@ -1,0 +1,37 @@
+"""`rehabflow calibrate`: EMG_0 and EMG_Max of eq. 17 into a subject profile."""
+from __future__ import annotations
+
+import click
+
+from .app import cli
+from .options import SET_HELP
+
+# Commands import the engine's modules when they run, not when the CLI starts: `rehabflow
+# --help`, `status` or `tap` need neither numpy, numba nor mcap.
+
+
+@cli.command(help="Calibrate α (eq. 17): measure the EMG envelope at rest and in maximum "
+                   "contraction with GRAPH, and write EMG_0 and EMG_Max (emg_rest, emg_max) into "
+                   "the subject profile. Without --rest/--max the graph's synthetic subject "
+                   "performs the two phases.")
+@click.argument("graph", type=click.Path())
+@click.option("--subject", required=True, metavar="PROFILE", type=click.Path(),
+              help="the subject profile to calibrate (also the graph's profile)")
+@click.option("--rest", metavar="FILE", help="recording of the rest phase (.npz, .npy, .csv, .mcap)")
+@click.option("--max", "maximum", metavar="FILE", help="recording of the maximum-contraction phase")
+@click.option("--fs", type=float, metavar="HZ", help="sample rate of .npy/.csv recordings")
+@click.option("--resample", is_flag=True, help="resample recordings to the graph's EMG rate")
+@click.option("--signal", metavar="BLOCK.PORT", help="the EMG signal in an .mcap recording")
+@click.option("--seconds", type=float, default=5.0, show_default=True, help="length of each simulated phase")
+@click.option("--settle", type=float, default=1.0, show_default=True, help="seconds discarded at the start of each phase")
+@click.option("--min-ratio", type=float, default=3.0, show_default=True, help="refuse unless EMG_Max ≥ ratio × EMG_0")
+@click.option("--with-stim", is_flag=True, help="keep the graph's stimulation on while measuring")
+@click.option("--dry-run", is_flag=True, help="show the measurement; do not write the profile")
+@click.option("--set", "set_args", multiple=True, metavar="ASSIGNMENT", help=SET_HELP)
+def calibrate(graph, subject, rest, maximum, fs, resample, signal, seconds, settle, min_ratio,
+              with_stim, dry_run, set_args):
+    from ..calibration import calibrate as measure
+    result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
+                     signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
+                     with_stim=with_stim, write=not dry_run, set_args=list(set_args))
+    click.echo(result.render())

@@ -1,0 +1,77 @@
+"""`rehabflow run`: flags into pipeline.runner.run, and the summary it prints."""
+from __future__ import annotations
+
+import sys
+
+import click
+
+from ..errors import UserError
+from .app import cli
+from .options import format_values, graph_options, parse_speed
+
+# Commands import the engine's modules when they run, not when the CLI starts: `rehabflow
+# --help`, `status` or `tap` need neither numpy, numba nor mcap.
+
+
+@cli.command(help="Run a graph as fast as possible (or paced with --speed). A graph with several "
+                   "nodes runs one process per node over zenoh (loopback only); a single-node graph "
+                   "runs in this process unless --zenoh or --threads is given.")
+@click.argument("graph", type=click.Path())
+@click.option("--duration", type=float, metavar="SECONDS", help="how long to run (default: the graph's duration:)")
+@click.option("--frame", type=int, metavar="N", help="samples per frame (results do not depend on it)")
+@graph_options
+@click.option("--save", metavar="FILE.npz", type=click.Path(), help="write the tapped signals as arrays named block.port")
+@click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="signals to keep (default: every block output)")
+@click.option("--speed", metavar="X", help="pace the run at X times real time (default: max, as fast as possible)")
+@click.option("--change", "changes", multiple=True, metavar="T:BLOCK.PARAM=VALUE",
+              help="change a parameter at time T seconds of the sample clock (repeatable)")
+@click.option("--record", is_flag=False, flag_value="auto", default=None, metavar="[OUT.mcap]",
+              help="record the session to MCAP (default recordings/<graph>-<time>.mcap)")
+@click.option("--record-taps", metavar="BLOCK.PORT,...", help="record only these signals")
+@click.option("--in-process", is_flag=True, help="run every node in this process, without zenoh")
+@click.option("--zenoh", "over_zenoh", is_flag=True, help="one process per node over zenoh, even for one node")
+@click.option("--threads", is_flag=True, help="over zenoh, but every node in a thread of this process")
+@click.option("-q", "--quiet", is_flag=True, help="print only errors")
+def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
+        in_process, over_zenoh, threads, quiet):
+    from ..runner import run as run_graph
+    chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
+                                      ("--threads", threads)) if flag]
+    if len(chosen) > 1:
+        raise UserError(f"{' and '.join(chosen)} exclude each other", allowed="one of them")
+    placement = {"--in-process": "in-process", "--zenoh": "processes", "--threads": "threads"}.get(
+        chosen[0] if chosen else "", "auto")
+    record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
+    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
+                       taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
+                       record_taps=record_set, placement=placement, argv=sys.argv[1:])
+    if not quiet:
+        for line in run_summary(report, show_taps=bool(taps)):
+            click.echo(line)
+
+
+def run_summary(report, show_taps: bool) -> list[str]:
+    """The lines `rehabflow run` prints about a finished run."""
+    model, result = report.model, report.result
+    kernels = report.kernels
+    kernel = "from cache" if kernels["cached"] else f"compiled in {kernels['compile_seconds']:.1f} s"
+    lines = [f"{model.name}: {result.samples} samples ({report.simulated_seconds:g} s at {model.base_rate:g} Hz, "
+             f"frame {report.frame}) in {result.seconds:.3f} s = {report.speed:,.0f}× real time; "
+             f"start-up {report.startup_seconds:.2f} s, kernels {kernel}"]
+    if report.session:
+        how = "threads of this process" if report.placement == "threads" else "processes"
+        lines.append(f"over zenoh: {report.nodes} node(s) in {how}, session {report.session}; "
+                     f"gaps {result.gaps}, late frames {result.late}, rejected messages {result.rejected}")
+    if result.stopped_early:
+        lines.append(f"stopped by the graph at sample {result.samples}")
+    if show_taps:
+        for name, data in result.signals.items():
+            if data.size and tuple(name.rsplit(".", 1)) in report.saved:
+                lines.append(f"  {name}: {len(data)} samples @ {result.rates[name]:g} Hz, last {format_values(data[-1])}, "
+                             f"min {format_values(data.min(axis=0))}, max {format_values(data.max(axis=0))}")
+    if report.save_path:
+        lines.append(f"saved {len(report.saved)} signals to {report.save_path}")
+    if report.recorder:
+        path = report.recorder.path
+        lines.append(f"recorded {len(report.recorder.taps)} signals to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return lines
