@@ -38,7 +38,11 @@ from ..runtime import Result, RunFailure, ticks
 from . import keys, sessions
 from .config import free_port
 from .node_runner import InputPort
-from .participant import FRAME, Participant, Stop, install_signal_handlers
+from .checks import checked_frame
+from .control import Stop
+from .event_loop import Tag
+from .membership import MemberState
+from .participant import Participant, install_signal_handlers
 from .plan import LiveOptions, RunPlan
 
 OBSERVER = "run"
@@ -78,26 +82,26 @@ class Collector(Participant):
             port = Port(sig, width, dtype, model.ratio(sig[0]), frame_var="", counter=-1)  # no kernel here
             self.inputs.append(InputPort(port, i, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
                                          np.dtype(dtype), keys.attachment(s, producer)))
-            self._sub(signal_key(s, *sig), lambda smp, i=i: self.inbox.put(
-                (FRAME, i, smp.payload.to_bytes(), smp.attachment.to_bytes() if smp.attachment is not None else None)))
+            self.connection.subscribe(signal_key(s, *sig), lambda smp, i=i: self.loop.inbox.put(
+                (Tag.FRAME, i, smp.payload.to_bytes(), smp.attachment.to_bytes() if smp.attachment is not None else None)))
 
     # -- frames --
     def handle(self, message) -> None:
-        if message[0] == FRAME:
+        if message[0] is Tag.FRAME:
             self._on_frame(message[1], message[2], message[3])
         else:
             super().handle(message)
 
     def _on_frame(self, i, payload, attachment) -> None:
         inp = self.inputs[i]
-        f = self.checked_frame(inp, payload, attachment)
+        f = checked_frame(self.plan, inp, payload, attachment, self.rejections)
         if f is None:
             return
         if f.seq != inp.last_seq + 1:
             self.gaps += f.seq - inp.last_seq - 1
-            self.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{f.seq - 1} lost")
-            if not self.plan.live.live and self.stop_now is None:
-                self.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
+            self.journal.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{f.seq - 1} lost")
+            if not self.plan.live.live and self.control.stop_now is None:
+                self.control.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
                                                   f"{inp.last_seq + 1}…{f.seq - 1})")
         inp.last_seq = f.seq
         self.frames[inp.port.signal].append(f)
@@ -107,10 +111,9 @@ class Collector(Participant):
 
     def _advance(self) -> None:
         done = min((inp.last_seq + 1 for inp in self.inputs), default=len(self.plan.windows))
-        if done > self.completed:
-            self.completed = done
-            if self.completed - self._progress_sent >= max(1, self.plan.credit // 4):
-                self.flush_progress()
+        if done > self.control.completed:
+            self.control.completed = done
+            self.control.flush_progress(at_least=max(1, self.plan.credit // 4))
             if self.recorder is not None:
                 self._release()
 
@@ -133,14 +136,14 @@ class Collector(Participant):
         for sig, held in self._held_back.items():
             keep = []
             for inp, f, payload in held:
-                if f.seq < safe and not (self.stop_at is not None and self._end_of(f) > self.stop_at):
+                if f.seq < safe and not (self.control.stop_at is not None and self._end_of(f) > self.control.stop_at):
                     self._write(inp, f, payload)
-                elif self.stop_at is not None or final:
+                elif self.control.stop_at is not None or final:
                     self._write_cut(inp, f)
                 else:
                     keep.append((inp, f, payload))
             self._held_back[sig] = keep
-        upto = min(safe, self.completed)
+        upto = min(safe, self.control.completed)
         k0, n = self.plan.windows[upto - 1] if upto else (0, 0)
         while self._changes and self._changes[0].sample < k0 + n:
             self.recorder.param_change(self._changes.pop(0))
@@ -154,7 +157,7 @@ class Collector(Participant):
         self.recorder.write_frame(inp.port.signal, payload, f.first, f.rate)
 
     def _write_cut(self, inp, f) -> None:
-        end = self.stop_at if self.stop_at is not None else self.plan.samples
+        end = self.control.stop_at if self.control.stop_at is not None else self.plan.samples
         k0, _ = self.plan.windows[f.seq]
         if k0 >= end:
             return
@@ -180,26 +183,26 @@ class Collector(Participant):
     def collect(self) -> Stop:
         """Until every node has ended and every frame they sent is in."""
         def finished():
-            if not all(m.done or m.state == "lost" for m in self.nodes()):
+            if not all(m.done or m.state == MemberState.LOST for m in self.nodes()):
                 return False
             return self._all_frames_in()
         self.state = "running"
-        self.wait_until(finished)
+        self.loop.wait_until(finished)
         self.state = "finished"
         if self.recorder is not None:
             self._release(final=True)
-        self.flush_progress()
-        self.publish_event("finished", windows=self.completed)
+        self.control.flush_progress()
+        self.connection.publish_event("finished", windows=self.control.completed)
         if self.failures:
             return Stop("failed", 1, self.failures[0][1])
         # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a
         # finished node's event may trail its token): the wait above may end before it runs
-        lost = self.lost_nodes or [m.name for m in self.nodes() if m.state == "lost"]
-        if lost and self.stop_now is not None and self.stop_now.status:
-            return Stop("failed", 1, self.stop_now.message)
-        if self.stop_now is not None:
-            return self.stop_now
-        return Stop("stopped" if self.stop_at is not None else "complete", 0)
+        lost = self.lost_nodes or [m.name for m in self.nodes() if m.state == MemberState.LOST]
+        if lost and self.control.stop_now is not None and self.control.stop_now.status:
+            return Stop("failed", 1, self.control.stop_now.message)
+        if self.control.stop_now is not None:
+            return self.control.stop_now
+        return Stop("stopped" if self.control.stop_at is not None else "complete", 0)
 
     def _all_frames_in(self) -> bool:
         if not hasattr(self, "_frames_deadline"):
@@ -208,7 +211,7 @@ class Collector(Participant):
             return True
         for inp in self.inputs:
             member = self.members[("node", inp.producer)]
-            if member.state != "finished":
+            if member.state != MemberState.FINISHED:
                 continue
             sent = member.info.get("published", {}).get(inp.name)
             if sent is not None and len(self.frames[inp.port.signal]) < sent:
@@ -217,9 +220,9 @@ class Collector(Participant):
 
     def end_sample(self) -> int:
         """Where the results end: the stop sample, or where every node got to."""
-        if self.stop_at is not None:
-            return self.stop_at
-        ends = [int(m.info.get("sample", 0)) for m in self.nodes() if m.state == "finished"]
+        if self.control.stop_at is not None:
+            return self.control.stop_at
+        ends = [int(m.info.get("sample", 0)) for m in self.nodes() if m.state == MemberState.FINISHED]
         end = min(ends) if ends else 0
         for inp in self.inputs:        # and no further than what arrived
             frames = self.frames[inp.port.signal]
@@ -247,7 +250,7 @@ class Collector(Participant):
 
     def status(self) -> dict:
         out = super().status()
-        out.update({"windows": self.completed, "gaps": self.gaps,
+        out.update({"windows": self.control.completed, "gaps": self.gaps,
                     "collecting": [f"{b}.{p}" for b, p in self.taps]})
         return out
 
@@ -302,7 +305,7 @@ class Launcher:
         if self.recorder is not None:
             self.recorder.session_id = self.session_id
             self.recorder.start(self.plan.frame)
-        self.collector.announce()
+        self.collector.membership.announce()
         self.node_endpoints = {n: f"tcp/127.0.0.1:{free_port()}" for n in self.model.nodes}
         self._session_file = sessions.write(
             self.session_id, "run", graph=os.path.abspath(self.graph) if self.graph else self.model.name,
@@ -314,7 +317,7 @@ class Launcher:
             connect = [self.endpoint] + [self.node_endpoints[n] for n in started]
             self._start_node(name, [self.node_endpoints[name]], connect, wait_for)
             started.append(name)
-        self.collector.later(0.05, self._poll_timer)
+        self.collector.loop.later(0.05, self._poll_timer)
         self.collector.wait_for_members()
         self.ready_at = time.perf_counter()
         for member in self.collector.nodes():
@@ -350,7 +353,7 @@ class Launcher:
     def _poll_timer(self) -> None:
         self._watch()
         if self.collector is not None and self.collector.state != "finished":
-            self.collector.later(0.05, self._poll_timer)
+            self.collector.loop.later(0.05, self._poll_timer)
 
     def _watch(self) -> None:
         """A node process (or thread) that ended without saying so stops the session; a stop
@@ -366,17 +369,17 @@ class Launcher:
             if code in (0, 2):       # ended by a stop: its "finished" may still be on its way
                 first = self._exited.setdefault(name, time.monotonic())
                 if time.monotonic() - first > 1.0:
-                    member.state = "finished"
+                    member.state = MemberState.FINISHED
                 continue
-            if member.state != "failed":
-                member.state = "failed"
+            if member.state != MemberState.FAILED:
+                member.state = MemberState.FAILED
                 why = _describe_exit(code)
                 member.info = {"message": f"node '{name}' {why}"}
                 c.failures.append((name, f"node '{name}' {why}"))
-                c.note(f"node '{name}' {why}")
-                if c.stop_now is None:
-                    c.stop_session(None, "failed", f"node '{name}' {why}")
-        if c.stop_now is not None or c.state == "finished":
+                c.journal.note(f"node '{name}' {why}")
+                if c.control.stop_now is None:
+                    c.control.stop_session(None, "failed", f"node '{name}' {why}")
+        if c.control.stop_now is not None or c.state == "finished":
             if self._stop_sent_at is None:
                 self._stop_sent_at = time.monotonic()
             self._escalate()
@@ -402,7 +405,7 @@ class Launcher:
         seconds = time.perf_counter() - start
         end = c.end_sample()
         signals, rates = c.signals(end) if self.taps else ({}, {})
-        result = Result(self.model, signals, rates, end, seconds, c.stop_at is not None, dict(self.startup))
+        result = Result(self.model, signals, rates, end, seconds, c.control.stop_at is not None, dict(self.startup))
         result.session = self.session_id
         result.gaps = c.gaps + sum(int(m.info.get("counters", {}).get("gaps", 0)) for m in c.nodes())
         result.late = sum(int(m.info.get("counters", {}).get("late", 0)) for m in c.nodes())
@@ -413,9 +416,9 @@ class Launcher:
     def close(self, result=None) -> None:
         """Wait for the nodes to leave (terminate / kill the ones that do not), tidy up."""
         c = self.collector
-        if c is not None and c.stop_now is None and c.state != "finished":
+        if c is not None and c.control.stop_now is None and c.state != "finished":
             try:
-                c.stop_session(None, "interrupted", "the launcher is closing")
+                c.control.stop_session(None, "interrupted", "the launcher is closing")
             except Exception:
                 pass
         if self._stop_sent_at is None:
@@ -426,7 +429,7 @@ class Launcher:
                 break
             if c is not None:
                 try:
-                    c.wait_until(lambda: False, time.monotonic() + 0.05)
+                    c.loop.wait_until(lambda: False, time.monotonic() + 0.05)
                 except Exception:
                     pass
             else:

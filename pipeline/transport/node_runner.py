@@ -43,12 +43,16 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import zenoh
 
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
 from . import keys
-from .participant import Participant, Refused, Stop
+from .checks import checked_frame
+from .control import Stop
+from .membership import MemberState, Refused
+from .participant import Participant
 
 CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
 
@@ -131,7 +135,6 @@ class NodeRunner(Participant):
     def declare(self) -> None:
         plan, node, s = self.plan, self.node, self.session_id
         model = plan.model
-        import zenoh
         for i, port in enumerate(node.remote_inputs):
             sig = port.signal
             producer = plan.producer[sig]
@@ -150,13 +153,13 @@ class NodeRunner(Participant):
                 continue      # an input passed through for a local sink
             # never dropped (BLOCK, reliable); live: sent at once (express), a simulation lets
             # zenoh batch frames for throughput
-            pub = self.z.declare_publisher(signal_key(s, *sig),
+            pub = self.connection.declare_publisher(signal_key(s, *sig),
                                            congestion_control=zenoh.CongestionControl.BLOCK,
                                            reliability=zenoh.Reliability.RELIABLE,
                                            express=plan.live.live)
             matched = [False]
             listener = pub.declare_matching_listener(lambda st, m=matched: m.__setitem__(0, st.matching))
-            self._keep += [pub, listener]
+            self.connection.keep(listener)
             self.outputs.append(OutputPort(port, f"{sig[0]}.{sig[1]}", pub, model.signal_rate(sig),
                                            sig in ahead, matched, sig in plan.consumers))
         self._ahead_ports = [(p, next(o for o in self.outputs if o.port.signal == p.signal))
@@ -179,15 +182,15 @@ class NodeRunner(Participant):
             except Exception as exc:
                 raise _failure(self.name, exc) from exc
             self.declare()
-            self.announce()
-            self.publish_event("ready", pid=os.getpid(),
+            self.membership.announce()
+            self.connection.publish_event("ready", pid=os.getpid(),
                                compile_seconds=self.node.kernel.seconds, cached=self.node.kernel.cached)
             self.wait_for_members()
             self._check_routes()
             self.state = "running"
             try:
                 self._loop()
-                outcome = Stop("complete", 0) if self.stop_at is None else Stop("stopped", 0)
+                outcome = Stop("complete", 0) if self.control.stop_at is None else Stop("stopped", 0)
             except Stop as stop:
                 outcome = stop
             except RunFailure as exc:
@@ -200,19 +203,19 @@ class NodeRunner(Participant):
         except _Failed as exc:
             outcome = Stop("failed", 1, exc.message)
             self.state = "failed"
-            self.publish_event("failed", message=exc.message, sample=self.end_sample)
-            self.stop_session(None, "failed", exc.message)
+            self.connection.publish_event("failed", message=exc.message, sample=self.end_sample)
+            self.control.stop_session(None, "failed", exc.message)
         except Stop as stop:      # stopped while waiting for the others to join
             outcome = stop
         finally:
             self.close_node()
         if outcome.state != "failed":
             self.state = outcome.state if outcome.state != "complete" else "finished"
-            self.flush_progress()
-            self.publish_event("finished", state=outcome.state, sample=self.end_sample,
-                               windows=self.completed, counters=self._counters(),
+            self.control.flush_progress()
+            self.connection.publish_event("finished", state=outcome.state, sample=self.end_sample,
+                               windows=self.control.completed, counters=self._counters(),
                                published={o.name: o.published for o in self.outputs})
-        self.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
+        self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()
         return outcome
 
@@ -231,36 +234,36 @@ class NodeRunner(Participant):
             node.step(0, 0)                # window 0 of each delay sent ahead: its initial state
             self._publish_ahead(0)
         trace = self._trace_arrays(len(windows)) if self.trace else None
-        inbox, c, clock = self.inbox, self.counters, time.perf_counter
+        inbox, c, clock = self.loop.inbox, self.counters, time.perf_counter
         step_progress = max(1, plan.credit // 4)
         run_frame = node.stepper()
         for w, (k0, n) in enumerate(windows):
             self.window = w
             if not inbox.empty():
-                self.drain()
-            if self.stop_now is not None:
-                raise self.stop_now
-            if self.stop_at is not None:
-                if k0 >= self.stop_at:
+                self.loop.drain()
+            if self.control.stop_now is not None:
+                raise self.control.stop_now
+            if self.control.stop_at is not None:
+                if k0 >= self.control.stop_at:
                     return
-                n = min(n, self.stop_at - k0)
+                n = min(n, self.control.stop_at - k0)
             while changes and changes[0].sample <= k0:
                 change = changes.pop(0)
                 node.set_param(change.block, change.param, change.value)
             if speed is not None:
-                due = self.t0 + k0 / rate / speed
+                due = self.control.go_at + k0 / rate / speed
                 if self.paced:
-                    self.wait_until(lambda: self.stop_now is not None, due)
+                    self.loop.wait_until(lambda: self.control.stop_now is not None, due)
                 deadline = due + deadline_s
             else:
                 deadline = None
                 if w >= self._credit_limit:
                     self._wait_credit(w)
             flags = self._gather(w, k0, n, deadline) if self.inputs else 0
-            if self.stop_at is not None:        # it may have arrived while waiting
-                if k0 >= self.stop_at:
+            if self.control.stop_at is not None:        # it may have arrived while waiting
+                if k0 >= self.control.stop_at:
                     return
-                n = min(n, self.stop_at - k0)
+                n = min(n, self.control.stop_at - k0)
             if trace is not None:
                 trace[0][w] = time.monotonic_ns()
             start = clock()
@@ -278,23 +281,22 @@ class NodeRunner(Participant):
             if tet > c.tet_max:
                 c.tet_max = tet
             stopped = done < n or node.stop_requested
-            last = stopped or w == last_w or (self.stop_at is not None and k0 + done >= self.stop_at)
+            last = stopped or w == last_w or (self.control.stop_at is not None and k0 + done >= self.control.stop_at)
             if last:
                 flags |= FLAG_LAST
             self._publish(w, k0, flags)
             self.end_sample = k0 + done
-            self.completed = w + 1
+            self.control.completed = w + 1
             if stopped:
-                self.stop_session(k0 + done, "stop_simulation",
+                self.control.stop_session(k0 + done, "stop_simulation",
                                   f"a stop_simulation block in node '{self.name}' at sample {k0 + done - 1}")
                 return
             if last:
                 return
             if self._ahead_ports:
                 self._publish_ahead(w + 1)
-            if self.completed - self._progress_sent >= step_progress:
-                self.flush_progress()
-            if speed is not None and time.monotonic() > self.t0 + windows[w + 1][0] / rate / speed:
+            self.control.flush_progress(at_least=step_progress)
+            if speed is not None and time.monotonic() > self.control.go_at + windows[w + 1][0] / rate / speed:
                 c.overruns += 1
 
     def _check_routes(self) -> None:
@@ -308,26 +310,26 @@ class NodeRunner(Participant):
                     raise _Failed(f"node '{self.name}': no route to the readers of {out.name} "
                                   f"({', '.join(sorted(self.plan.consumers[out.port.signal]))}) "
                                   "although they joined")
-                self.wait_until(lambda: False, time.monotonic() + 0.001)
+                self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
                 out.matched[0] = out.publisher.matching_status.matching
 
     def _wait_credit(self, w: int) -> None:
         """Until every reader has completed window w − credit (so w < the credit limit)."""
         def ok():
-            if self.stop_now is not None:
-                raise self.stop_now
-            if self.stop_at is not None and self.plan.windows[w][0] >= self.stop_at:
+            if self.control.stop_now is not None:
+                raise self.control.stop_now
+            if self.control.stop_at is not None and self.plan.windows[w][0] >= self.control.stop_at:
                 return True     # the session ends before window w: no credit will come for it
             self._credit_limit = min((m.progress + self.plan.credit for m in self.credit_from
-                                      if not (m.done or m.state == "lost")), default=1 << 62)
+                                      if not (m.done or m.state == MemberState.LOST)), default=1 << 62)
             return w < self._credit_limit
         if not ok():
-            self.wait_until(ok)
+            self.loop.wait_until(ok)
 
     # ------------------------------------------------------------------- inputs
     def _on_frame(self, i: int, payload: bytes, attachment: bytes | None) -> None:
         inp = self.inputs[i]
-        f = self.checked_frame(inp, payload, attachment)
+        f = checked_frame(self.plan, inp, payload, attachment, self.rejections)
         if f is None:
             return
         seq = f.seq
@@ -335,7 +337,7 @@ class NodeRunner(Participant):
             lost = seq - inp.last_seq - 1
             self.counters.gaps += lost
             inp.gap = True
-            self.note(f"gap on {inp.name}: {lost} frame(s) lost (windows {inp.last_seq + 1}…{seq - 1})")
+            self.journal.note(f"gap on {inp.name}: {lost} frame(s) lost (windows {inp.last_seq + 1}…{seq - 1})")
             if not self.plan.live.live:
                 raise _Failed(f"node '{self.name}': {lost} frame(s) of {inp.name} from node '{inp.producer}' were lost "
                               f"(windows {inp.last_seq + 1}…{seq - 1}); a simulation cannot go on "
@@ -344,7 +346,7 @@ class NodeRunner(Participant):
         self.counters.frames_in += 1
         if f.count:
             inp.last_row = f.data[-1]
-        if seq < self.completed:      # live: its window was computed without it
+        if seq < self.control.completed:      # live: its window was computed without it
             if f.count:
                 self.counters.late += 1
             return
@@ -352,16 +354,16 @@ class NodeRunner(Participant):
 
     def _gather(self, w: int, k0: int, n: int, deadline: float | None) -> int:
         """Fill the input frames of window w (n samples); returns the flags its outputs carry."""
-        self.poll_channels()
+        self.loop.poll_channels()
         for inp in self.inputs:         # the usual case: everything is there already
             f = inp.frames.get(w)
             if f is None or f.count < ticks(k0, n, inp.ratio):
                 if f is None and ticks(k0, n, inp.ratio) == 0:
                     continue              # nothing to wait for (its empty frame, if late, is dropped)
-                self.wait_until(lambda: self._ready(w, k0), deadline)
-                self.waiting_for = None
+                self.loop.wait_until(lambda: self._ready(w, k0), deadline)
+                self.loop.waiting_for = None
                 break
-        m = n if self.stop_at is None else max(0, min(n, self.stop_at - k0))
+        m = n if self.control.stop_at is None else max(0, min(n, self.control.stop_at - k0))
         flags = 0
         for inp in self.inputs:
             rows = ticks(k0, m, inp.ratio)
@@ -378,11 +380,11 @@ class NodeRunner(Participant):
         return flags
 
     def _ready(self, w: int, k0: int) -> bool:
-        if self.stop_now is not None:
-            raise self.stop_now
+        if self.control.stop_now is not None:
+            raise self.control.stop_now
         n = self.plan.windows[w][1]
-        if self.stop_at is not None:
-            n = max(0, min(n, self.stop_at - k0))     # past the stop sample nothing is needed
+        if self.control.stop_at is not None:
+            n = max(0, min(n, self.control.stop_at - k0))     # past the stop sample nothing is needed
         live = self.plan.live.live
         for inp in self.inputs:
             rows = ticks(k0, n, inp.ratio)
@@ -390,12 +392,12 @@ class NodeRunner(Participant):
             if f is None:
                 if rows == 0 or (live and inp.last_seq > w):
                     continue      # nothing needed, or lost in a gap: the policy applies at once
-                self.waiting_for = inp.channel
+                self.loop.waiting_for = inp.channel
                 return False
             if f.count < rows:
-                self.waiting_for = None
+                self.loop.waiting_for = None
                 return False      # a shortened last frame: the stop sample is on its way
-        self.waiting_for = None
+        self.loop.waiting_for = None
         return True
 
     def _substitute(self, inp: InputPort, target: np.ndarray, rows: int, w: int) -> int:
@@ -416,9 +418,9 @@ class NodeRunner(Participant):
         now = time.monotonic()
         if now - self._missing_note.get(inp.name, -1e9) >= 1.0:
             self._missing_note[inp.name] = now
-            self.note(f"{inp.name} missing at its deadline (window {w}): {policy} "
+            self.journal.note(f"{inp.name} missing at its deadline (window {w}): {policy} "
                       f"({self.counters.held} held, {self.counters.zeros} zeros so far)")
-            self.publish_event("missing", signal=inp.name, window=w, policy=policy,
+            self.connection.publish_event("missing", signal=inp.name, window=w, policy=policy,
                                held=self.counters.held, zeros=self.counters.zeros)
         return flag
 
@@ -437,7 +439,7 @@ class NodeRunner(Participant):
         self.counters.frames_out += sent
 
     def _publish_ahead(self, w: int) -> None:
-        if w >= len(self.plan.windows) or (self.stop_at is not None and self.plan.windows[w][0] >= self.stop_at):
+        if w >= len(self.plan.windows) or (self.control.stop_at is not None and self.plan.windows[w][0] >= self.control.stop_at):
             return
         for port, out in self._ahead_ports:
             if not (out.consumed or out.matched[0]):
@@ -453,20 +455,20 @@ class NodeRunner(Participant):
     def on_lost(self, member) -> None:
         live = self.plan.live
         if live.live and live.reconnect > 0:
-            self.note(f"carrying on without {member.label} for up to {live.reconnect:g} s "
+            self.journal.note(f"carrying on without {member.label} for up to {live.reconnect:g} s "
                       f"(inputs from it: {live.missing})")
-            self.later(live.reconnect, lambda m=member: self._gave_up(m))
+            self.loop.later(live.reconnect, lambda m=member: self._gave_up(m))
             return
         super().on_lost(member)
 
     def _gave_up(self, member) -> None:
-        if member.state == "lost":
-            self.stop_session(None, "lost", f"{member.label} was lost and did not come back within "
+        if member.state == MemberState.LOST:
+            self.control.stop_session(None, "lost", f"{member.label} was lost and did not come back within "
                                             f"{self.plan.live.reconnect:g} s")
 
     def on_event(self, member, body) -> None:
-        if body.get("kind") == "failed" and self.stop_now is None:
-            self.stop_now = Stop("stopped", 2, f"{member.label} failed: {body.get('message', '?')}")
+        if body.get("kind") == "failed" and self.control.stop_now is None:
+            self.control.stop_now = Stop("stopped", 2, f"{member.label} failed: {body.get('message', '?')}")
 
     def _counters(self) -> dict:
         c = self.counters

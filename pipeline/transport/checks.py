@@ -1,0 +1,63 @@
+"""Checking what arrives: a message that is not what it should be is rejected — counted,
+logged (not every one), ignored — never a crash. `checked_frame` is the check of a signal's
+frame against the input that receives it; the control protocol rejects its own bad messages."""
+from __future__ import annotations
+
+from ..frames import FLAG_LAST, FrameError, decode
+from . import keys
+
+LOGGED_FIRST = 10          # rejections logged one by one; after them, every LOG_EVERY-th
+LOG_EVERY = 1000
+
+
+class Rejections:
+    """The messages a member rejected: how many, and a log that a flood cannot fill."""
+
+    def __init__(self, log):
+        self.log = log
+        self.count = 0
+        self._logged = 0
+
+    def reject(self, text: str) -> None:
+        """A message that is not what it should be: counted, logged (not every one), ignored."""
+        self.count += 1
+        if self._logged < LOGGED_FIRST or self.count % LOG_EVERY == 0:
+            self._logged += 1
+            more = "" if self._logged != LOGGED_FIRST else \
+                f" (further rejections are counted, logged every {LOG_EVERY}th)"
+            self.log(f"rejected: {text}{more}")
+
+
+def checked_frame(plan, inp, payload: bytes, attachment: bytes | None, rejections: Rejections):
+    """The frame in a message on input `inp` if it is one this session expects there: from
+    its producer, of its signal's width, dtype and rate, for a window of the run after the
+    last one received, holding that window's samples. Otherwise None, and the message is
+    rejected (counted and logged) — never a crash."""
+    reject = rejections.reject
+    if attachment != inp.attachment:
+        reject(f"a frame on {inp.name} {keys.describe_attachment(attachment)}; "
+               f"this session's node '{inp.producer}' produces it")
+        return None
+    try:
+        frame = decode(payload, copy=False)
+    except FrameError as exc:
+        reject(f"a malformed frame on {inp.name}: {exc}")
+        return None
+    port = inp.port
+    if frame.width != port.width or frame.data.dtype != inp.dtype or frame.rate != inp.rate:
+        reject(f"a frame on {inp.name} of width {frame.width}, {frame.dtype}, {frame.rate:g} Hz; the "
+               f"signal is width {port.width}, {port.dtype}, {inp.rate:g} Hz")
+        return None
+    windows = plan.windows
+    if frame.seq >= len(windows):
+        reject(f"a frame on {inp.name} for window {frame.seq}; the run has {len(windows)}")
+        return None
+    if frame.seq <= inp.last_seq:
+        reject(f"a frame on {inp.name} out of order (window {frame.seq} after {inp.last_seq})")
+        return None
+    first, rows = plan.window_rows(frame.seq, inp.ratio)
+    if frame.first != first or not (frame.count == rows or (frame.flags & FLAG_LAST and frame.count < rows)):
+        reject(f"a frame on {inp.name} for window {frame.seq} with samples {frame.first}…"
+               f"{frame.first + frame.count - 1}; that window holds {first}…{first + rows - 1}")
+        return None
+    return frame

@@ -1,0 +1,136 @@
+"""The control protocol of a session, as one member takes part in it.
+
+- progress: how many windows each member has completed — a producer's credit (it never runs
+  more than `credit` windows ahead of its readers) and what the collector may record;
+- events: a member's ready, finished, failed, lost, missing (JSON), which keep the membership
+  current and go to the member's `on_event`;
+- control: `stop` ends the session at a sample (a stop_simulation) or now (a failure, a loss,
+  Ctrl-C); `start` is the leader's go in a live run.
+
+A member learns a stop from the others exactly as from itself: `stop_session` publishes it and
+hands it to this member's own handler.
+"""
+from __future__ import annotations
+
+import json
+import time
+
+from . import keys
+from .membership import MemberState
+
+
+class Stop(Exception):
+    """Ends a participant's run loop: state and exit status of this member."""
+
+    def __init__(self, state: str, status: int, message: str = ""):
+        super().__init__(message or state)
+        self.state, self.status, self.message = state, status, message
+
+
+class Control:
+    """What this member knows of the session's course — where it stops (`stop_at`, `stop_now`),
+    when it started (`go_at`), how far this member got (`completed`) — kept from the progress,
+    events and control messages of every member, and told to the others.
+
+    `on_event(member, body)` is the member's hook for another member's event."""
+
+    def __init__(self, plan, kind: str, name: str, *, connection, membership, journal, rejections, on_event):
+        self.plan, self.kind, self.name = plan, kind, name
+        self.stop_at: int | None = None      # the session ends at this sample (stop_simulation)
+        self.stop_now = None                 # Stop: the session ends after the current window
+        self.go_at: float | None = None      # monotonic: live, the leader's go; else this member's start
+        self.completed = 0                   # windows completed (what flush_progress announces)
+        self._progress_sent = 0              # what it last told the others
+        self._connection, self._membership = connection, membership
+        self._journal, self._reject = journal, rejections.reject
+        self._on_event = on_event
+
+    # ------------------------------------------------------------------ progress
+    def flush_progress(self, at_least: int = 1) -> None:
+        """Tell the producers how many windows this member has completed (their credit), if
+        that is `at_least` more than it last told them."""
+        if self._connection.is_open and self.completed - self._progress_sent >= at_least:
+            self._connection.publish_progress(str(self.completed).encode())
+            self._progress_sent = self.completed
+
+    def on_progress(self, key: str, payload: bytes) -> None:
+        member = self._membership.member_of_key(key)
+        if member is None:
+            return
+        try:
+            member.progress = max(member.progress, int(payload))
+        except ValueError:
+            self._reject(f"progress message on {key} is not a number: {payload[:40]!r}")
+
+    # ------------------------------------------------------------------ events
+    def on_event(self, key: str, payload: bytes) -> None:
+        member = self._membership.member_of_key(key)
+        if member is None or (member.kind, member.name) == (self.kind, self.name):
+            return
+        try:
+            body = json.loads(payload)
+            kind = body["kind"]
+        except (ValueError, KeyError, TypeError):
+            self._reject(f"event on {key} is not rehabflow JSON: {payload[:60]!r}")
+            return
+        if body.get("hash") not in (None, self.plan.hash):
+            return
+        if kind == "finished":
+            member.state, member.info = MemberState.FINISHED, body
+            member.progress = max(member.progress, int(body.get("windows", 0)))
+        elif kind == "failed":
+            member.state, member.info = MemberState.FAILED, body
+            self._journal.note(f"{member.label} failed: {body.get('message', '?')}", loud=False)
+        elif kind == "ready":
+            member.info = body
+        elif kind == "lost":
+            self._membership.heard_lost(member, body)
+        self._on_event(member, body)
+
+    # ------------------------------------------------------------------ control
+    def on_control(self, key: str, payload: bytes) -> None:
+        what = key.rsplit("/", 1)[-1]
+        try:
+            body = json.loads(payload)
+        except ValueError:
+            self._reject(f"control message on {key} is not JSON: {payload[:60]!r}")
+            return
+        if not isinstance(body, dict) or body.get("hash") not in (None, self.plan.hash):
+            self._reject(f"control message on {key} from another graph: {payload[:80]!r}")
+            return
+        if what == "start":
+            if self.go_at is None:
+                self.go_at = time.monotonic()
+            return
+        if what == "stop":
+            self._on_stop(body)
+
+    def _on_stop(self, body: dict) -> None:
+        sample = body.get("sample")
+        if sample is not None:
+            if isinstance(sample, bool) or not isinstance(sample, int) or sample < 0:
+                self._reject(f"stop message with an invalid sample {sample!r}")
+                return
+            if self.stop_at is None or sample < self.stop_at:
+                self.stop_at = sample
+                self._journal.note(f"the session stops at sample {sample} ({body.get('by', '?')}: "
+                                   f"{body.get('reason', '?')})", loud=False)
+            return
+        if self.stop_now is None:
+            reason = body.get("reason", "stop")
+            status = 0 if reason == "interrupted" else 2
+            message = body.get("message") or f"stopped by {body.get('by', '?')}"
+            self.stop_now = Stop("interrupted" if reason == "interrupted" else "stopped", status, message)
+            self._journal.note(f"the session stops now: {message}", loud=False)
+
+    def stop_session(self, sample: int | None, reason: str, message: str = "") -> None:
+        """Tell everyone (and this member) that the session ends: at `sample`, or now (None)."""
+        self._connection.publish_control("stop", sample=sample, reason=reason, message=message)
+        self.on_control(keys.control_key(self.plan.session, "stop"),
+                        json.dumps({"sample": sample, "by": f"{self.kind}:{self.name}",
+                                    "reason": reason, "message": message}).encode())
+
+    def interrupt(self, why: str = "interrupted") -> None:
+        """Ctrl-C / SIGTERM here: stop the whole session cleanly."""
+        if self.stop_now is None:
+            self.stop_session(None, "interrupted", f"{why} ({self.kind} '{self.name}')")
