@@ -19,8 +19,10 @@ A member of a session (`participant` composes these parts):
 
 The members and the tools:
 
+- `ports`: a member's ends of the signals (inputs received, a node's outputs)
 - `node_runner`: one node: kernel + subscribers + publishers, joined by sample index
-- `launcher`: `rehabflow run` over zenoh: spawns the nodes, collects and records results
+- `collector`: the launcher's member: collects, records and assembles the results
+- `launcher`: `rehabflow run` over zenoh: spawns the nodes and watches them
 - `observe`: `rehabflow status`, `rehabflow tap`, `rehabflow router`
 
 README.md, section "Nodes over zenoh", describes the design for users.

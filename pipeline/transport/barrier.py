@@ -14,6 +14,7 @@ from .membership import LOST_GRACE, MemberState
 LINGER = 10.0            # s: how long a finished member waits for the others to finish
 WAITING_NOTE = 5.0       # s: how often an unmanaged member says whom it still waits for
 LAST_MESSAGES = 0.02     # s: what a member just published leaves before it closes
+JOINED = (MemberState.PRESENT, MemberState.FINISHED)     # a member that finished early did join
 
 
 class Barrier:
@@ -37,10 +38,9 @@ class Barrier:
         def ready():
             if control.stop_now is not None:
                 raise control.stop_now
-            return all(m.state in (MemberState.PRESENT, MemberState.FINISHED) for m in membership.expected())
+            return all(member.state in JOINED for member in membership.expected())
         while not self._loop.wait_until(ready, time.monotonic() + WAITING_NOTE):
-            missing = ", ".join(m.label for m in membership.expected()
-                                if m.state not in (MemberState.PRESENT, MemberState.FINISHED))
+            missing = ", ".join(member.label for member in membership.expected() if member.state not in JOINED)
             if not self.managed and time.monotonic() - last_note >= WAITING_NOTE:
                 self._journal.log(f"waiting for {missing} to join session '{self.plan.session}'")
                 last_note = time.monotonic()
@@ -66,9 +66,11 @@ class Barrier:
         end = time.monotonic() + limit
         self.lingering = True
 
+        def ended(member):
+            return member.done or (member.state == MemberState.LOST and time.monotonic() - member.lost_at > LOST_GRACE)
+
         def all_ended():
-            return all(m.done or (m.state == MemberState.LOST and time.monotonic() - m.lost_at > LOST_GRACE)
-                       for m in self._membership.expected())
+            return all(ended(member) for member in self._membership.expected())
         while time.monotonic() < end:
             try:
                 if self._loop.wait_until(all_ended, end):

@@ -25,7 +25,10 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 from dataclasses import dataclass
+
+import zenoh
 
 from ..errors import Loc, UserError
 
@@ -38,6 +41,8 @@ CONNECT_TIMEOUT_S = 30.0
 
 @dataclass(frozen=True)
 class TlsOptions:
+    """The PEM files and choices of a TLS link (see the module docstring)."""
+
     root_ca: str                     # PEM: the CA that signed the other side's certificate
     certificate: str | None = None   # PEM: this side's certificate (listeners; clients with mTLS)
     key: str | None = None           # PEM: its private key
@@ -57,12 +62,12 @@ class TlsOptions:
 
 def parse_endpoint(text: str, option: str = "--connect") -> tuple[str, str, int]:
     """(protocol, host, port) of 'tcp/127.0.0.1:7447' (an IPv6 host in brackets), or UserError."""
-    proto, sep, rest = str(text).partition("/")
+    protocol, slash, rest = str(text).partition("/")
     host, colon, port = rest.rpartition(":")
     bad = UserError(f"{option} {text}: not an endpoint", loc=Loc(option),
                     allowed="PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447 or tls/10.0.0.2:7447",
                     hint="PROTOCOL is one of " + ", ".join(PROTOCOLS))
-    if not sep or not colon or proto not in PROTOCOLS or not host or "#" in rest or "?" in rest:
+    if not slash or not colon or protocol not in PROTOCOLS or not host or "#" in rest or "?" in rest:
         raise bad
     try:
         number = int(port)
@@ -71,28 +76,28 @@ def parse_endpoint(text: str, option: str = "--connect") -> tuple[str, str, int]
     if not 0 <= number <= 65535:
         raise UserError(f"{option} {text}: port {number} is out of range", loc=Loc(option),
                         allowed="a port in [0, 65535]")
-    return proto, host.strip("[]"), number
+    return protocol, host.strip("[]"), number
 
 
 def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = False,
                  tls: TlsOptions | None = None, lease_ms: int = LEASE_MS,
                  keep_alive: int = KEEP_ALIVE, connect_timeout: float = CONNECT_TIMEOUT_S):
     """A zenoh.Config with nothing left to zenoh's (unsafe) defaults; see the module docstring."""
-    import zenoh
     if mode not in ("peer", "client", "router"):
         raise UserError(f"zenoh mode {mode!r}", allowed="peer, client, router")
     listen = list(listen) or ([ROUTER_DEFAULT] if mode == "router" else [])
     connect = list(connect)
     if mode == "client" and listen:
         raise UserError("a client does not listen; give --connect only", loc=Loc("--listen"))
-    endpoints = [(e, parse_endpoint(e, "--listen")) for e in listen] + \
-                [(e, parse_endpoint(e, "--connect")) for e in connect]
-    if any(p == "tls" for _, (p, _, _) in endpoints):
+    endpoints = [(endpoint, parse_endpoint(endpoint, "--listen")) for endpoint in listen] + \
+                [(endpoint, parse_endpoint(endpoint, "--connect")) for endpoint in connect]
+    if any(protocol == "tls" for _, (protocol, _, _) in endpoints):
         if tls is None:
             raise UserError("tls/ endpoints need --tls-root-ca (and --tls-certificate/--tls-key "
                             "where this side listens)", loc=Loc("--tls-root-ca"))
         tls.check()
-        if any(e in listen and p == "tls" for e, (p, _, _) in endpoints) and tls.certificate is None:
+        if any(endpoint in listen and protocol == "tls" for endpoint, (protocol, _, _) in endpoints) \
+                and tls.certificate is None:
             raise UserError("listening on a tls/ endpoint needs --tls-certificate and --tls-key",
                             loc=Loc("--tls-certificate"))
     conf = zenoh.Config()
@@ -132,15 +137,13 @@ def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = Fa
 
 def free_port(host: str = "127.0.0.1") -> int:
     """A TCP port nobody listens on right now (the OS picks it; zenoh then binds it)."""
-    import socket
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((host, 0))
-        return s.getsockname()[1]
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind((host, 0))
+        return probe.getsockname()[1]
 
 
 def open_session(conf, listen=(), connect=()):
     """zenoh.open(conf), with zenoh's errors turned into UserErrors that say what to do."""
-    import zenoh
     try:
         return zenoh.open(conf)
     except zenoh.ZError as exc:
@@ -149,7 +152,7 @@ def open_session(conf, listen=(), connect=()):
 
 def explain_open_error(text: str, listen: list, connect: list) -> UserError:
     low = text.lower()
-    named = [e for e in listen if e in text] or listen      # the endpoint zenoh complains about
+    named = [endpoint for endpoint in listen if endpoint in text] or listen    # the one zenoh complains about
     if "address already in use" in low or "addrinuse" in low or "address in use" in low:
         return UserError(f"cannot listen on {', '.join(named) or 'the endpoint'}: the port is already "
                          "in use (another rehabflow node, session or router?)", loc=Loc("--listen"),

@@ -59,6 +59,8 @@ def describe_attachment(raw: bytes | None) -> str:
 
 @dataclass(frozen=True)
 class Token:
+    """What a member's liveliness token says: who it is, the graph hash it runs, its process."""
+
     kind: str        # "node" | "observer"
     name: str
     hash: str        # the graph hash it runs

@@ -23,236 +23,34 @@ launcher if they outlive a stop by a few seconds.
 """
 from __future__ import annotations
 
+import ctypes
 import os
+import re
+import secrets
 import signal
 import subprocess
 import sys
 import threading
 import time
 
-import numpy as np
-
-from ..compiler import Port
-from ..frames import FLAG_LAST, encode, signal_key
-from ..runtime import Result, RunFailure, ticks
-from . import keys, sessions
+from ..runtime import Result, RunFailure
+from . import sessions
+from .collector import OBSERVER, Collector
 from .config import free_port
-from .node_runner import InputPort
-from .checks import checked_frame
 from .control import Stop
-from .event_loop import Tag
 from .membership import MemberState
-from .participant import Participant, install_signal_handlers
+from .node_runner import NodeRunner, build_node
+from .participant import install_signal_handlers
 from .plan import LiveOptions, RunPlan
 
-OBSERVER = "run"
 STOP_GRACE = 5.0        # s after a stop before the launcher terminates a node, then kills it
+POLL_CHILDREN = 0.05    # s: how often the launcher looks at its nodes' processes
+EXIT_GRACE = 1.0        # s: a node that exited after a stop may still have its "finished" on the way
 
 
 def new_session_id(graph_name: str) -> str:
-    import re
-    import secrets
     stem = re.sub(r"[^A-Za-z0-9_-]+", "-", graph_name).strip("-")[:40] or "graph"
     return f"{stem}-{secrets.token_hex(3)}"
-
-
-class Collector(Participant):
-    """The launcher's member: receives the collected signals, records them, assembles results."""
-
-    kind = "observer"
-    paces = False         # it only collects: no need for the live go
-
-    def __init__(self, plan: RunPlan, taps, recorder=None, **kw):
-        super().__init__(plan, OBSERVER, **kw)
-        self.taps = list(taps)
-        self.recorder = recorder
-        self.frames = {sig: [] for sig in self.taps}           # seq order
-        self.inputs: list[InputPort] = []
-        self.gaps = 0
-        self._held_back = {sig: [] for sig in self.taps}       # (frame, bytes) awaiting a stop decision
-        self._changes = sorted(plan.changes, key=lambda c: c.sample)
-        self.lost_nodes: list = []
-        self.failures: list = []
-
-    def declare(self) -> None:
-        model, s = self.plan.model, self.session_id
-        for i, sig in enumerate(self.taps):
-            producer = self.plan.producer[sig]
-            width, dtype = model.blocks[sig[0]].out_widths[sig[1]], model.blocks[sig[0]].out_dtypes[sig[1]]
-            port = Port(sig, width, dtype, model.ratio(sig[0]), frame_var="", counter=-1)  # no kernel here
-            self.inputs.append(InputPort(port, i, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
-                                         np.dtype(dtype), keys.attachment(s, producer)))
-            self.connection.subscribe(signal_key(s, *sig), lambda smp, i=i: self.loop.inbox.put(
-                (Tag.FRAME, i, smp.payload.to_bytes(), smp.attachment.to_bytes() if smp.attachment is not None else None)))
-
-    # -- frames --
-    def handle(self, message) -> None:
-        if message[0] is Tag.FRAME:
-            self._on_frame(message[1], message[2], message[3])
-        else:
-            super().handle(message)
-
-    def _on_frame(self, i, payload, attachment) -> None:
-        inp = self.inputs[i]
-        f = checked_frame(self.plan, inp, payload, attachment, self.rejections)
-        if f is None:
-            return
-        if f.seq != inp.last_seq + 1:
-            self.gaps += f.seq - inp.last_seq - 1
-            self.journal.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{f.seq - 1} lost")
-            if not self.plan.live.live and self.control.stop_now is None:
-                self.control.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
-                                                  f"{inp.last_seq + 1}…{f.seq - 1})")
-        inp.last_seq = f.seq
-        self.frames[inp.port.signal].append(f)
-        if self.recorder is not None:
-            self._record(inp, f, payload)
-        self._advance()
-
-    def _advance(self) -> None:
-        done = min((inp.last_seq + 1 for inp in self.inputs), default=len(self.plan.windows))
-        if done > self.control.completed:
-            self.control.completed = done
-            self.control.flush_progress(at_least=max(1, self.plan.credit // 4))
-            if self.recorder is not None:
-                self._release()
-
-    # -- recording: frame bytes as received; past a stop sample, cut --
-    def _record(self, inp, f, payload) -> None:
-        if not self.plan.stoppers:
-            self._write(inp, f, payload)
-        else:
-            self._held_back[inp.port.signal].append((inp, f, payload))
-            self._release()
-
-    def _safe_windows(self) -> int:
-        """Windows that no stop can cut any more (every stopping node got past them)."""
-        if not self.plan.stoppers:
-            return len(self.plan.windows)
-        return min(self.members[("node", n)].progress for n in self.plan.stoppers)
-
-    def _release(self, final: bool = False) -> None:
-        safe = self._safe_windows()
-        for sig, held in self._held_back.items():
-            keep = []
-            for inp, f, payload in held:
-                if f.seq < safe and not (self.control.stop_at is not None and self._end_of(f) > self.control.stop_at):
-                    self._write(inp, f, payload)
-                elif self.control.stop_at is not None or final:
-                    self._write_cut(inp, f)
-                else:
-                    keep.append((inp, f, payload))
-            self._held_back[sig] = keep
-        upto = min(safe, self.control.completed)
-        k0, n = self.plan.windows[upto - 1] if upto else (0, 0)
-        while self._changes and self._changes[0].sample < k0 + n:
-            self.recorder.param_change(self._changes.pop(0))
-        self.recorder.frame(0, k0 + n, {})     # flushes a chunk now and then
-
-    def _end_of(self, f) -> int:
-        k0, n = self.plan.windows[f.seq]
-        return k0 + n
-
-    def _write(self, inp, f, payload) -> None:
-        self.recorder.write_frame(inp.port.signal, payload, f.first, f.rate)
-
-    def _write_cut(self, inp, f) -> None:
-        end = self.control.stop_at if self.control.stop_at is not None else self.plan.samples
-        k0, _ = self.plan.windows[f.seq]
-        if k0 >= end:
-            return
-        rows = ticks(k0, end - k0, inp.port.ratio)
-        data = f.data[:rows]
-        self.recorder.write_frame(inp.port.signal, encode(f.seq, f.first, f.rate, data, f.flags | FLAG_LAST),
-                                  f.first, f.rate)
-
-    # -- members --
-    def on_lost(self, member) -> None:
-        self.lost_nodes.append(member.name)
-        if self.plan.live.live and self.plan.live.reconnect > 0:
-            return          # the nodes decide; they stop the session if it does not come back
-        super().on_lost(member)
-
-    def on_event(self, member, body) -> None:
-        if body.get("kind") == "failed":
-            self.failures.append((member.name, body.get("message", "?")))
-
-    def nodes(self):
-        return [m for (k, _), m in self.members.items() if k == "node"]
-
-    def collect(self) -> Stop:
-        """Until every node has ended and every frame they sent is in."""
-        def finished():
-            if not all(m.done or m.state == MemberState.LOST for m in self.nodes()):
-                return False
-            return self._all_frames_in()
-        self.state = "running"
-        self.loop.wait_until(finished)
-        self.state = "finished"
-        if self.recorder is not None:
-            self._release(final=True)
-        self.control.flush_progress()
-        self.connection.publish_event("finished", windows=self.control.completed)
-        if self.failures:
-            return Stop("failed", 1, self.failures[0][1])
-        # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a
-        # finished node's event may trail its token): the wait above may end before it runs
-        lost = self.lost_nodes or [m.name for m in self.nodes() if m.state == MemberState.LOST]
-        if lost and self.control.stop_now is not None and self.control.stop_now.status:
-            return Stop("failed", 1, self.control.stop_now.message)
-        if self.control.stop_now is not None:
-            return self.control.stop_now
-        return Stop("stopped" if self.control.stop_at is not None else "complete", 0)
-
-    def _all_frames_in(self) -> bool:
-        if not hasattr(self, "_frames_deadline"):
-            self._frames_deadline = time.monotonic() + 2.0
-        if time.monotonic() > self._frames_deadline:
-            return True
-        for inp in self.inputs:
-            member = self.members[("node", inp.producer)]
-            if member.state != MemberState.FINISHED:
-                continue
-            sent = member.info.get("published", {}).get(inp.name)
-            if sent is not None and len(self.frames[inp.port.signal]) < sent:
-                return False
-        return True
-
-    def end_sample(self) -> int:
-        """Where the results end: the stop sample, or where every node got to."""
-        if self.control.stop_at is not None:
-            return self.control.stop_at
-        ends = [int(m.info.get("sample", 0)) for m in self.nodes() if m.state == MemberState.FINISHED]
-        end = min(ends) if ends else 0
-        for inp in self.inputs:        # and no further than what arrived
-            frames = self.frames[inp.port.signal]
-            k0, n = self.plan.windows[frames[-1].seq] if frames else (0, 0)
-            end = min(end, k0 + n) if frames else 0
-        return end
-
-    def signals(self, end: int) -> tuple[dict, dict]:
-        out, rates = {}, {}
-        for inp in self.inputs:
-            name, width, np_dtype = inp.name, inp.port.width, inp.dtype
-            rows = ticks(0, end, inp.port.ratio)
-            frames = self.frames[inp.port.signal]
-            if all(f.seq == i for i, f in enumerate(frames)):       # complete: join them
-                parts = [f.data for f in frames] or [np.zeros((0, width), np_dtype)]
-                data = np.concatenate(parts).astype(np_dtype, copy=False)[:rows]
-            else:       # live, frames lost: each where it belongs, NaN (or 0) where none came
-                data = np.full((rows, width), np.nan if np_dtype.kind == "f" else 0, np_dtype)
-                for f in frames:
-                    if f.first < rows:
-                        data[f.first:f.first + f.count] = f.data[: rows - f.first]
-            out[name] = data[:, 0] if width == 1 else data
-            rates[name] = inp.rate
-        return out, rates
-
-    def status(self) -> dict:
-        out = super().status()
-        out.update({"windows": self.control.completed, "gaps": self.gaps,
-                    "collecting": [f"{b}.{p}" for b, p in self.taps]})
-        return out
 
 
 # ------------------------------------------------------------------------------ launcher
@@ -299,14 +97,14 @@ class Launcher:
         # nobody waits for (or asks credit of) an observer that collects nothing; it still
         # watches the nodes
         self.collector = Collector(self.plan, self.taps, self.recorder, listen=[self.endpoint],
-                                   log=lambda t: self._log(t), managed=True)
+                                   log=lambda text: self._log(text), managed=True)
         self.collector.open()
         self.collector.declare()
         if self.recorder is not None:
             self.recorder.session_id = self.session_id
             self.recorder.start(self.plan.frame)
         self.collector.membership.announce()
-        self.node_endpoints = {n: f"tcp/127.0.0.1:{free_port()}" for n in self.model.nodes}
+        self.node_endpoints = {name: f"tcp/127.0.0.1:{free_port()}" for name in self.model.nodes}
         self._session_file = sessions.write(
             self.session_id, "run", graph=os.path.abspath(self.graph) if self.graph else self.model.name,
             digest=self.plan.hash, nodes=list(self.model.nodes),
@@ -314,10 +112,10 @@ class Launcher:
         self._handlers = install_signal_handlers(self.collector)
         started = []
         for name in self.model.nodes:
-            connect = [self.endpoint] + [self.node_endpoints[n] for n in started]
+            connect = [self.endpoint] + [self.node_endpoints[earlier] for earlier in started]
             self._start_node(name, [self.node_endpoints[name]], connect, wait_for)
             started.append(name)
-        self.collector.loop.later(0.05, self._poll_timer)
+        self.collector.loop.later(POLL_CHILDREN, self._poll_timer)
         self.collector.wait_for_members()
         self.ready_at = time.perf_counter()
         for member in self.collector.nodes():
@@ -327,11 +125,10 @@ class Launcher:
 
     def _start_node(self, name, listen, connect, wait_for) -> None:
         if self.threads:
-            from .node_runner import NodeRunner, build_node
             node = build_node(self.plan, name)        # compile here: numba is happier in one thread
             runner = NodeRunner(self.plan, name, node=node, listen=listen, connect=connect,
                                 wait_for=wait_for, managed=True, connect_timeout=120.0,
-                                log=lambda t, n=name: self._log(f"node {n}: {t}"))
+                                log=lambda text: self._log(f"node {name}: {text}"))
             thread = threading.Thread(target=lambda: self.outcomes.__setitem__(name, runner.run()),
                                       name=f"rehabflow-node-{name}", daemon=True)
             thread.start()
@@ -340,12 +137,12 @@ class Launcher:
         argv = [sys.executable, "-m", "pipeline.cli", "node", self.graph, "--node", name,
                 "--session", self.session_id, "--managed", "--parent", str(os.getpid()),
                 "--connect-timeout", "120"]
-        for ep in listen:
-            argv += ["--listen", ep]
-        for ep in connect:
-            argv += ["--connect", ep]
-        for obs in wait_for:
-            argv += ["--wait-for", obs]
+        for endpoint in listen:
+            argv += ["--listen", endpoint]
+        for endpoint in connect:
+            argv += ["--connect", endpoint]
+        for observer in wait_for:
+            argv += ["--wait-for", observer]
         argv += self.argv_common
         self.children[name] = subprocess.Popen(argv, stdin=subprocess.DEVNULL)
 
@@ -353,14 +150,14 @@ class Launcher:
     def _poll_timer(self) -> None:
         self._watch()
         if self.collector is not None and self.collector.state != "finished":
-            self.collector.loop.later(0.05, self._poll_timer)
+            self.collector.loop.later(POLL_CHILDREN, self._poll_timer)
 
     def _watch(self) -> None:
         """A node process (or thread) that ended without saying so stops the session; a stop
         that the nodes do not honour within STOP_GRACE ends them by signal."""
-        c = self.collector
+        collector = self.collector
         for name, child in self.children.items():
-            member = c.members[("node", name)]
+            member = collector.members[("node", name)]
             code = _exit_code(child, self.outcomes.get(name))
             if code is None:
                 continue
@@ -368,18 +165,18 @@ class Launcher:
                 continue
             if code in (0, 2):       # ended by a stop: its "finished" may still be on its way
                 first = self._exited.setdefault(name, time.monotonic())
-                if time.monotonic() - first > 1.0:
+                if time.monotonic() - first > EXIT_GRACE:
                     member.state = MemberState.FINISHED
                 continue
             if member.state != MemberState.FAILED:
                 member.state = MemberState.FAILED
                 why = _describe_exit(code)
                 member.info = {"message": f"node '{name}' {why}"}
-                c.failures.append((name, f"node '{name}' {why}"))
-                c.journal.note(f"node '{name}' {why}")
-                if c.control.stop_now is None:
-                    c.control.stop_session(None, "failed", f"node '{name}' {why}")
-        if c.control.stop_now is not None or c.state == "finished":
+                collector.failures.append((name, f"node '{name}' {why}"))
+                collector.journal.note(f"node '{name}' {why}")
+                if collector.control.stop_now is None:
+                    collector.control.stop_session(None, "failed", f"node '{name}' {why}")
+        if collector.control.stop_now is not None or collector.state == "finished":
             if self._stop_sent_at is None:
                 self._stop_sent_at = time.monotonic()
             self._escalate()
@@ -399,46 +196,52 @@ class Launcher:
 
     # -- run --
     def run(self) -> Result:
-        c = self.collector
+        collector = self.collector
         start = time.perf_counter()
-        outcome = c.collect()
+        outcome = collector.collect()
         seconds = time.perf_counter() - start
-        end = c.end_sample()
-        signals, rates = c.signals(end) if self.taps else ({}, {})
-        result = Result(self.model, signals, rates, end, seconds, c.control.stop_at is not None, dict(self.startup))
+        end = collector.end_sample()
+        signals, rates = collector.signals(end) if self.taps else ({}, {})
+        result = Result(self.model, signals, rates, end, seconds, collector.control.stop_at is not None,
+                        dict(self.startup))
         result.session = self.session_id
-        result.gaps = c.gaps + sum(int(m.info.get("counters", {}).get("gaps", 0)) for m in c.nodes())
-        result.late = sum(int(m.info.get("counters", {}).get("late", 0)) for m in c.nodes())
-        result.rejected = c.rejected + sum(int(m.info.get("counters", {}).get("rejected", 0)) for m in c.nodes())
+        result.gaps = collector.gaps + self._nodes_counted("gaps")
+        result.late = self._nodes_counted("late")
+        result.rejected = collector.rejected + self._nodes_counted("rejected")
         self.outcome = outcome
         return result
 
+    def _nodes_counted(self, counter: str) -> int:
+        """The sum of one counter of every node (from its "finished" event)."""
+        return sum(int(member.info.get("counters", {}).get(counter, 0)) for member in self.collector.nodes())
+
     def close(self, result=None) -> None:
         """Wait for the nodes to leave (terminate / kill the ones that do not), tidy up."""
-        c = self.collector
-        if c is not None and c.control.stop_now is None and c.state != "finished":
+        collector = self.collector
+        if collector is not None and collector.control.stop_now is None and collector.state != "finished":
             try:
-                c.control.stop_session(None, "interrupted", "the launcher is closing")
+                collector.control.stop_session(None, "interrupted", "the launcher is closing")
             except Exception:
                 pass
         if self._stop_sent_at is None:
             self._stop_sent_at = time.monotonic()
         deadline = time.monotonic() + STOP_GRACE + 6.0
         while time.monotonic() < deadline:
-            if all(_exit_code(ch, self.outcomes.get(n)) is not None for n, ch in self.children.items()):
+            if all(_exit_code(child, self.outcomes.get(name)) is not None
+                   for name, child in self.children.items()):
                 break
-            if c is not None:
+            if collector is not None:
                 try:
-                    c.loop.wait_until(lambda: False, time.monotonic() + 0.05)
+                    collector.loop.wait_until(lambda: False, time.monotonic() + POLL_CHILDREN)
                 except Exception:
                     pass
             else:
-                time.sleep(0.05)
+                time.sleep(POLL_CHILDREN)
             self._escalate()
         if self.recorder is not None and self.recorder.started:
             self.recorder.end(result)
-        if c is not None:
-            c.close()
+        if collector is not None:
+            collector.close()
         sessions.remove(self._session_file)
         if self._handlers is not None:
             for signum, handler in self._handlers.items():
@@ -449,7 +252,6 @@ def die_with_parent(parent: int) -> None:
     """Ask the kernel to SIGKILL this process when its parent (the launcher) dies, however it
     dies; leave at once if that already happened. The launcher stops its nodes gracefully
     itself (Ctrl-C, SIGTERM); this is for when it cannot (SIGKILL, a crash)."""
-    import ctypes
     PR_SET_PDEATHSIG = 1
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -464,12 +266,12 @@ def _common_args(graph, samples, frame, set_args, profile, change_texts, speed) 
     argv = ["--samples", str(samples)]
     if frame:
         argv += ["--frame", str(frame)]
-    for s in set_args or ():
-        argv += ["--set", s]
+    for assignment in set_args or ():
+        argv += ["--set", assignment]
     if profile:
         argv += ["--profile", profile]
-    for c in change_texts or ():
-        argv += ["--change", c]
+    for change in change_texts or ():
+        argv += ["--change", change]
     if speed is not None:
         argv += ["--speed", repr(float(speed))]
     return argv
@@ -518,6 +320,3 @@ def run_over_zenoh(model, **kw):
 class SessionFailed(RunFailure):
     """A node failed or was lost: the session stopped (the message names the node)."""
 
-    def __init__(self, message: str):
-        Exception.__init__(self, message)
-        self.node, self.block = None, None

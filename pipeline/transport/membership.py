@@ -138,7 +138,7 @@ class Membership:
             self._went(member, token)
 
     def _came(self, member: Member, token: keys.Token) -> None:
-        if member.token is not None and member.token.nonce != token.nonce and member.state == MemberState.PRESENT:
+        if member.state == MemberState.PRESENT and member.token is not None and member.token.nonce != token.nonce:
             self._conflict(token, f"two processes claim {member.label}")
             return
         back = member.state == MemberState.LOST
@@ -159,7 +159,8 @@ class Membership:
         self._loop.later(LOST_GRACE, lambda: self._lost_settled(member))
 
     def _lost_settled(self, member: Member) -> None:
-        if member.state in (MemberState.LOST, MemberState.FAILED):     # not only a "finished" that trailed its token
+        # not only a "finished" that trailed its token
+        if member.state in (MemberState.LOST, MemberState.FAILED):
             ago = (time.monotonic() - member.lost_at) * 1000
             self._journal.note(f"lost {member.label}: its liveliness token went {ago:.0f} ms ago")
             self.lost_log.append((member.name, member.lost_at))

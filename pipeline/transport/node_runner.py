@@ -1,28 +1,30 @@
 """One node of a session on zenoh: its compiled kernel between subscribers and publishers.
 
-Per window w = (k0, n) of the schedule (pipeline.transport.plan), a node
+Per window of the schedule (pipeline.transport.plan: its index, its first base-rate sample
+`start` and its `length`), a node
 
-1. applies the parameter changes due at k0 to its own blocks;
+1. applies the parameter changes due at `start` to its own blocks;
 2. in a simulation, waits for credit: every node that reads its outputs (and every observer
-   it was told to wait for) has completed window w − 64 or later. A producer therefore never
-   runs more than 64 windows ahead, so no queue grows without bound and nothing is dropped:
-   back-pressure, not loss (zenoh's own congestion control is BLOCK on every signal);
+   it was told to wait for) has completed the window 64 before this one or later. A producer
+   therefore never runs more than 64 windows ahead, so no queue grows without bound and
+   nothing is dropped: back-pressure, not loss (zenoh's own congestion control is BLOCK on
+   every signal);
 3. in a live run, a node with no input from another node's current frames (a source node, or
    one fed only frames sent ahead) waits until the window is due on the wall clock
-   (t0 + k0 / rate / speed); the others are paced by their inputs' arrival;
-4. joins its remote inputs by sample index: the frame with sequence number w of each input
-   signal, which must start at the window's first sample at that signal's rate. A simulation
-   waits for as long as it takes; a live run waits until the deadline (one frame by default)
-   and then applies the graph's policy to what is missing — hold the last sample received
-   (of the newest frame, late ones included) or feed zeros — counting it and flagging every
-   output frame of the window (FLAG_HELD / FLAG_ZEROS). A frame that arrives after its window
-   is counted late and dropped;
+   (the leader's go + start / rate / speed); the others are paced by their inputs' arrival;
+4. joins its remote inputs by sample index: the frame of each input signal whose sequence
+   number is the window's index, which must start at the window's first sample at that
+   signal's rate. A simulation waits for as long as it takes; a live run waits until the
+   deadline (one frame by default) and then applies the graph's policy to what is missing —
+   hold the last sample received (of the newest frame, late ones included) or feed zeros —
+   counting it and flagging every output frame of the window (FLAG_HELD / FLAG_ZEROS). A frame
+   that arrives after its window is counted late and dropped;
 5. runs the kernel for the window;
-6. publishes the window's frames (sequence number w) of every output another node reads, and
-   of any other output while someone subscribes to it (a tap); the flags of its inputs
-   (held, zeros, gap) carry over to its outputs, FLAG_LAST marks the last window;
+6. publishes the window's frames of every output another node reads, and of any other output
+   while someone subscribes to it (a tap); the flags of its inputs (held, zeros, gap) carry
+   over to its outputs, FLAG_LAST marks the last window;
 7. publishes ahead: a delay of at least a frame feeding another node knows its next window from
-   its state, so its frame for window w + 1 goes out right after window w (and window 0's
+   its state, so its frame for the next window goes out right after this one (and window 0's
    before the run). That is what lets feedback cross nodes without the transport adding delay.
 
 Sequence gaps on an input (frames lost while a link was down) are counted and flagged
@@ -40,11 +42,12 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import zenoh
 
+from ..compiler import load_kernel, plan_node
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
@@ -53,45 +56,16 @@ from .checks import checked_frame
 from .control import Stop
 from .membership import MemberState, Refused
 from .participant import Participant
+from .ports import InputPort, OutputPort
 
 CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
-
-
-@dataclass
-class InputPort:
-    port: object              # compiler.Port
-    index: int
-    name: str                 # "block.port"
-    producer: str             # node name
-    rate: float
-    dtype: np.dtype
-    attachment: bytes         # what its producer's frames carry
-    frames: dict = field(default_factory=dict)   # seq -> Frame (not yet used)
-    last_seq: int = -1        # highest sequence number received
-    last_row: np.ndarray | None = None           # the last sample received (hold policy)
-    gap: bool = False         # a gap seen since the last window computed
-    target: np.ndarray | None = None             # the kernel's input frame (a view)
-    channel: object = None                       # participant.Channel
-
-    @property
-    def ratio(self) -> int:
-        return self.port.ratio
-
-
-@dataclass
-class OutputPort:
-    port: object
-    name: str
-    publisher: object
-    rate: float
-    ahead: bool
-    matched: list             # [bool], kept current by a matching listener
-    consumed: bool            # another node reads it
-    published: int = 0
+MISSING_NOTE_EVERY = 1.0      # s: how often a live node says an input was missing at its deadline
 
 
 @dataclass
 class Counters:
+    """What a node did, for `status`, its report and its "finished" event."""
+
     windows: int = 0          # windows computed
     frames_in: int = 0
     frames_out: int = 0
@@ -105,10 +79,13 @@ class Counters:
 
 
 class NodeRunner(Participant):
+    """A node of the graph as a member of a session: builds its kernel, subscribes to its
+    remote inputs, publishes its outputs, and runs every window of the plan (`run`)."""
+
     kind = "node"
 
-    def __init__(self, plan, name, *, node: Node | None = None, trace: bool = False, **kw):
-        super().__init__(plan, name, **kw)
+    def __init__(self, plan, name, *, node: Node | None = None, trace: bool = False, **options):
+        super().__init__(plan, name, **options)
         self.node = node
         self.counters = Counters()
         self.inputs: list[InputPort] = []
@@ -116,11 +93,11 @@ class NodeRunner(Participant):
         self.window = 0                  # the window being (or next to be) computed
         self.end_sample = 0
         self.trace = trace
-        model = plan.model
-        self.credit_from = [self.members[("node", n)] for n in sorted(plan.downstream(name))] + \
-                           [m for (k, _), m in self.members.items() if k == "observer"]
-        self._own_changes = [c for c in plan.changes if model.blocks[c.block].node == name]
-        self._missing_note = {}
+        members = self.membership.members
+        self.credit_from = [members[("node", reader)] for reader in sorted(plan.downstream(name))] + \
+                           [member for (kind, _), member in members.items() if kind == "observer"]
+        self._own_changes = [change for change in plan.changes if plan.model.blocks[change.block].node == name]
+        self._missing_noted_at = {}
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
 
@@ -133,40 +110,41 @@ class NodeRunner(Participant):
         self.node = build_node(self.plan, self.name)
 
     def declare(self) -> None:
-        plan, node, s = self.plan, self.node, self.session_id
+        plan, node, session_id = self.plan, self.node, self.session_id
         model = plan.model
-        for i, port in enumerate(node.remote_inputs):
+        for index, port in enumerate(node.remote_inputs):
             sig = port.signal
             producer = plan.producer[sig]
-            dtype = np.dtype(port.dtype)
-            inp = InputPort(port, i, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig), dtype,
-                            keys.attachment(s, producer), target=node.input_frame(port))
+            inp = InputPort(port, index, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
+                            np.dtype(port.dtype), keys.attachment(session_id, producer),
+                            target=node.input_frame(port))
             self.inputs.append(inp)
-            inp.channel = self.add_channel(signal_key(s, *sig),
-                                           lambda payload, att, i=i: self._on_frame(i, payload, att),
-                                           capacity=2 * plan.credit + 16)
-        self._attachment = keys.attachment(s, self.name)
-        ahead = {p.signal for p in node.plan.ahead}
+            inp.channel = self.add_channel(
+                signal_key(session_id, *sig),
+                lambda payload, attachment, index=index: self._on_frame(index, payload, attachment),
+                capacity=2 * plan.credit + 16)
+        self._attachment = keys.attachment(session_id, self.name)
+        ahead = {port.signal for port in node.plan.ahead}
         for port in node.outputs:
             sig = port.signal
             if plan.producer.get(sig) != self.name:
                 continue      # an input passed through for a local sink
             # never dropped (BLOCK, reliable); live: sent at once (express), a simulation lets
             # zenoh batch frames for throughput
-            pub = self.connection.declare_publisher(signal_key(s, *sig),
-                                           congestion_control=zenoh.CongestionControl.BLOCK,
-                                           reliability=zenoh.Reliability.RELIABLE,
-                                           express=plan.live.live)
+            publisher = self.connection.declare_publisher(signal_key(session_id, *sig),
+                                                          congestion_control=zenoh.CongestionControl.BLOCK,
+                                                          reliability=zenoh.Reliability.RELIABLE,
+                                                          express=plan.live.live)
             matched = [False]
-            listener = pub.declare_matching_listener(lambda st, m=matched: m.__setitem__(0, st.matching))
-            self.connection.keep(listener)
-            self.outputs.append(OutputPort(port, f"{sig[0]}.{sig[1]}", pub, model.signal_rate(sig),
+            self.connection.keep(publisher.declare_matching_listener(
+                lambda matching_status, matched=matched: matched.__setitem__(0, matching_status.matching)))
+            self.outputs.append(OutputPort(port, f"{sig[0]}.{sig[1]}", publisher, model.signal_rate(sig),
                                            sig in ahead, matched, sig in plan.consumers))
-        self._ahead_ports = [(p, next(o for o in self.outputs if o.port.signal == p.signal))
-                             for p in node.plan.ahead]
+        output_of = {output.port.signal: output for output in self.outputs}
+        self._ahead_ports = [(port, output_of[port.signal]) for port in node.plan.ahead]
         # live: a node fed by another node's current frames is paced by their arrival; one with
         # none (a source node, or one fed only frames sent ahead) follows the wall clock itself
-        self.paced = plan.live.live and not any(i.port.signal not in plan.ahead for i in self.inputs)
+        self.paced = plan.live.live and not any(inp.port.signal not in plan.ahead for inp in self.inputs)
 
     # ----------------------------------------------------------------------- running
     def run(self) -> Stop:
@@ -183,8 +161,8 @@ class NodeRunner(Participant):
                 raise _failure(self.name, exc) from exc
             self.declare()
             self.membership.announce()
-            self.connection.publish_event("ready", pid=os.getpid(),
-                               compile_seconds=self.node.kernel.seconds, cached=self.node.kernel.cached)
+            self.connection.publish_event("ready", pid=os.getpid(), compile_seconds=self.node.kernel.seconds,
+                                          cached=self.node.kernel.cached)
             self.wait_for_members()
             self._check_routes()
             self.state = "running"
@@ -213,8 +191,8 @@ class NodeRunner(Participant):
             self.state = outcome.state if outcome.state != "complete" else "finished"
             self.control.flush_progress()
             self.connection.publish_event("finished", state=outcome.state, sample=self.end_sample,
-                               windows=self.control.completed, counters=self._counters(),
-                               published={o.name: o.published for o in self.outputs})
+                                          windows=self.control.completed, counters=self._counters(),
+                                          published={output.name: output.published for output in self.outputs})
         self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()
         return outcome
@@ -224,115 +202,119 @@ class NodeRunner(Participant):
             self.node.close()
 
     def _loop(self) -> None:
-        plan, node = self.plan, self.node
+        plan, node, control = self.plan, self.node, self.control
         windows, rate = plan.windows, plan.model.base_rate
-        last_w = len(windows) - 1
+        last_window = len(windows) - 1
         speed = plan.live.speed
-        deadline_s = plan.live.deadline_for(plan.frame_seconds)
+        deadline_seconds = plan.live.deadline_for(plan.frame_seconds)
         changes = list(self._own_changes)
         if node.plan.ahead:
             node.step(0, 0)                # window 0 of each delay sent ahead: its initial state
             self._publish_ahead(0)
         trace = self._trace_arrays(len(windows)) if self.trace else None
-        inbox, c, clock = self.loop.inbox, self.counters, time.perf_counter
-        step_progress = max(1, plan.credit // 4)
+        inbox, counters, clock = self.loop.inbox, self.counters, time.perf_counter
+        progress_every = max(1, plan.credit // 4)
         run_frame = node.stepper()
-        for w, (k0, n) in enumerate(windows):
-            self.window = w
+        for window, (start, length) in enumerate(windows):
+            self.window = window
             if not inbox.empty():
                 self.loop.drain()
-            if self.control.stop_now is not None:
-                raise self.control.stop_now
-            if self.control.stop_at is not None:
-                if k0 >= self.control.stop_at:
+            if control.stop_now is not None:
+                raise control.stop_now
+            if control.stop_at is not None:
+                if start >= control.stop_at:
                     return
-                n = min(n, self.control.stop_at - k0)
-            while changes and changes[0].sample <= k0:
+                length = min(length, control.stop_at - start)
+            while changes and changes[0].sample <= start:
                 change = changes.pop(0)
                 node.set_param(change.block, change.param, change.value)
             if speed is not None:
-                due = self.control.go_at + k0 / rate / speed
+                due = control.go_at + start / rate / speed
                 if self.paced:
-                    self.loop.wait_until(lambda: self.control.stop_now is not None, due)
-                deadline = due + deadline_s
+                    self.loop.wait_until(lambda: control.stop_now is not None, due)
+                deadline = due + deadline_seconds
             else:
                 deadline = None
-                if w >= self._credit_limit:
-                    self._wait_credit(w)
-            flags = self._gather(w, k0, n, deadline) if self.inputs else 0
-            if self.control.stop_at is not None:        # it may have arrived while waiting
-                if k0 >= self.control.stop_at:
+                if window >= self._credit_limit:
+                    self._wait_credit(window)
+            flags = self._gather(window, start, length, deadline) if self.inputs else 0
+            if control.stop_at is not None:        # it may have arrived while waiting
+                if start >= control.stop_at:
                     return
-                n = min(n, self.control.stop_at - k0)
+                length = min(length, control.stop_at - start)
             if trace is not None:
-                trace[0][w] = time.monotonic_ns()
-            start = clock()
+                trace[0][window] = time.monotonic_ns()
+            began = clock()
             try:
-                done = run_frame(k0, n)
+                done = run_frame(start, length)
             except (RunFailure, UserError):
                 raise
             except Exception as exc:        # a block raised inside the kernel
                 raise node.failure(exc) from exc
-            tet = clock() - start
+            tet = clock() - began
             if trace is not None:
-                trace[1][w] = time.monotonic_ns()
-            c.windows += 1
-            c.tet_sum += tet
-            if tet > c.tet_max:
-                c.tet_max = tet
-            stopped = done < n or node.stop_requested
-            last = stopped or w == last_w or (self.control.stop_at is not None and k0 + done >= self.control.stop_at)
+                trace[1][window] = time.monotonic_ns()
+            counters.windows += 1
+            counters.tet_sum += tet
+            if tet > counters.tet_max:
+                counters.tet_max = tet
+            stopped = done < length or node.stop_requested
+            last = stopped or window == last_window or \
+                (control.stop_at is not None and start + done >= control.stop_at)
             if last:
                 flags |= FLAG_LAST
-            self._publish(w, k0, flags)
-            self.end_sample = k0 + done
-            self.control.completed = w + 1
+            self._publish(window, start, flags)
+            self.end_sample = start + done
+            control.completed = window + 1
             if stopped:
-                self.control.stop_session(k0 + done, "stop_simulation",
-                                  f"a stop_simulation block in node '{self.name}' at sample {k0 + done - 1}")
+                control.stop_session(start + done, "stop_simulation",
+                                     f"a stop_simulation block in node '{self.name}' at sample {start + done - 1}")
                 return
             if last:
                 return
             if self._ahead_ports:
-                self._publish_ahead(w + 1)
-            self.control.flush_progress(at_least=step_progress)
-            if speed is not None and time.monotonic() > self.control.go_at + windows[w + 1][0] / rate / speed:
-                c.overruns += 1
+                self._publish_ahead(window + 1)
+            control.flush_progress(at_least=progress_every)
+            if speed is not None and time.monotonic() > control.go_at + windows[window + 1][0] / rate / speed:
+                counters.overruns += 1
 
     def _check_routes(self) -> None:
         """Every member is there, so every subscriber is known: read the matching state now
         (listener callbacks may trail) and make sure each signal another node reads has a route."""
         end = time.monotonic() + 5.0
-        for out in self.outputs:
-            out.matched[0] = out.publisher.matching_status.matching
-            while out.consumed and not out.matched[0]:
+        for output in self.outputs:
+            output.matched[0] = output.publisher.matching_status.matching
+            while output.consumed and not output.matched[0]:
                 if time.monotonic() > end:
-                    raise _Failed(f"node '{self.name}': no route to the readers of {out.name} "
-                                  f"({', '.join(sorted(self.plan.consumers[out.port.signal]))}) "
+                    raise _Failed(f"node '{self.name}': no route to the readers of {output.name} "
+                                  f"({', '.join(sorted(self.plan.consumers[output.port.signal]))}) "
                                   "although they joined")
                 self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
-                out.matched[0] = out.publisher.matching_status.matching
+                output.matched[0] = output.publisher.matching_status.matching
 
-    def _wait_credit(self, w: int) -> None:
-        """Until every reader has completed window w − credit (so w < the credit limit)."""
-        def ok():
-            if self.control.stop_now is not None:
-                raise self.control.stop_now
-            if self.control.stop_at is not None and self.plan.windows[w][0] >= self.control.stop_at:
-                return True     # the session ends before window w: no credit will come for it
-            self._credit_limit = min((m.progress + self.plan.credit for m in self.credit_from
-                                      if not (m.done or m.state == MemberState.LOST)), default=1 << 62)
-            return w < self._credit_limit
-        if not ok():
-            self.loop.wait_until(ok)
+    def _wait_credit(self, window: int) -> None:
+        """Until every reader has completed window `window` − credit (so it is below the credit limit)."""
+        control = self.control
+
+        def has_credit():
+            if control.stop_now is not None:
+                raise control.stop_now
+            if control.stop_at is not None and self.plan.windows[window][0] >= control.stop_at:
+                return True     # the session ends before this window: no credit will come for it
+            self._credit_limit = min((member.progress + self.plan.credit for member in self.credit_from
+                                      if not (member.done or member.state == MemberState.LOST)),
+                                     default=1 << 62)
+            return window < self._credit_limit
+        if not has_credit():
+            self.loop.wait_until(has_credit)
 
     # ------------------------------------------------------------------- inputs
-    def _on_frame(self, i: int, payload: bytes, attachment: bytes | None) -> None:
-        inp = self.inputs[i]
-        f = checked_frame(self.plan, inp, payload, attachment, self.rejections)
-        if f is None:
+    def _on_frame(self, index: int, payload: bytes, attachment: bytes | None) -> None:
+        inp = self.inputs[index]
+        frame = checked_frame(self.plan, inp, payload, attachment, self.rejections)
+        if frame is None:
             return
-        seq = f.seq
+        seq = frame.seq
         if seq > inp.last_seq + 1:
             lost = seq - inp.last_seq - 1
             self.counters.gaps += lost
@@ -344,111 +326,118 @@ class NodeRunner(Participant):
                               "without them")
         inp.last_seq = seq
         self.counters.frames_in += 1
-        if f.count:
-            inp.last_row = f.data[-1]
+        if frame.count:
+            inp.last_row = frame.data[-1]
         if seq < self.control.completed:      # live: its window was computed without it
-            if f.count:
+            if frame.count:
                 self.counters.late += 1
             return
-        inp.frames[seq] = f
+        inp.frames[seq] = frame
 
-    def _gather(self, w: int, k0: int, n: int, deadline: float | None) -> int:
-        """Fill the input frames of window w (n samples); returns the flags its outputs carry."""
+    def _gather(self, window: int, start: int, length: int, deadline: float | None) -> int:
+        """Fill the input frames of `window` (`length` samples); returns the flags its outputs carry."""
         self.loop.poll_channels()
         for inp in self.inputs:         # the usual case: everything is there already
-            f = inp.frames.get(w)
-            if f is None or f.count < ticks(k0, n, inp.ratio):
-                if f is None and ticks(k0, n, inp.ratio) == 0:
+            frame = inp.frames.get(window)
+            if frame is None or frame.count < ticks(start, length, inp.ratio):
+                if frame is None and ticks(start, length, inp.ratio) == 0:
                     continue              # nothing to wait for (its empty frame, if late, is dropped)
-                self.loop.wait_until(lambda: self._ready(w, k0), deadline)
+                self.loop.wait_until(lambda: self._ready(window, start), deadline)
                 self.loop.waiting_for = None
                 break
-        m = n if self.control.stop_at is None else max(0, min(n, self.control.stop_at - k0))
+        stop_at = self.control.stop_at
+        needed = length if stop_at is None else max(0, min(length, stop_at - start))
         flags = 0
         for inp in self.inputs:
-            rows = ticks(k0, m, inp.ratio)
-            f = inp.frames.pop(w, None)
-            if f is not None and f.count >= rows:
+            rows = ticks(start, needed, inp.ratio)
+            frame = inp.frames.pop(window, None)
+            if frame is not None and frame.count >= rows:
                 if rows:
-                    inp.target[:rows] = f.data[:rows]
-                flags |= f.flags & CARRIED_FLAGS
+                    inp.target[:rows] = frame.data[:rows]
+                flags |= frame.flags & CARRIED_FLAGS
             elif rows:
-                flags |= self._substitute(inp, inp.target, rows, w)
+                flags |= self._substitute(inp, inp.target, rows, window)
             if inp.gap:
                 flags |= FLAG_GAP
                 inp.gap = False
         return flags
 
-    def _ready(self, w: int, k0: int) -> bool:
-        if self.control.stop_now is not None:
-            raise self.control.stop_now
-        n = self.plan.windows[w][1]
-        if self.control.stop_at is not None:
-            n = max(0, min(n, self.control.stop_at - k0))     # past the stop sample nothing is needed
+    def _ready(self, window: int, start: int) -> bool:
+        control = self.control
+        if control.stop_now is not None:
+            raise control.stop_now
+        length = self.plan.windows[window][1]
+        if control.stop_at is not None:
+            length = max(0, min(length, control.stop_at - start))     # past the stop sample nothing is needed
         live = self.plan.live.live
         for inp in self.inputs:
-            rows = ticks(k0, n, inp.ratio)
-            f = inp.frames.get(w)
-            if f is None:
-                if rows == 0 or (live and inp.last_seq > w):
+            rows = ticks(start, length, inp.ratio)
+            frame = inp.frames.get(window)
+            if frame is None:
+                if rows == 0 or (live and inp.last_seq > window):
                     continue      # nothing needed, or lost in a gap: the policy applies at once
                 self.loop.waiting_for = inp.channel
                 return False
-            if f.count < rows:
+            if frame.count < rows:
                 self.loop.waiting_for = None
                 return False      # a shortened last frame: the stop sample is on its way
         self.loop.waiting_for = None
         return True
 
-    def _substitute(self, inp: InputPort, target: np.ndarray, rows: int, w: int) -> int:
+    def _substitute(self, inp: InputPort, target: np.ndarray, rows: int, window: int) -> int:
         """Live: an input frame missing at its deadline, replaced by the declared policy."""
         policy = self.plan.live.missing
+        counters = self.counters
         if policy == "hold" and inp.last_row is not None:
             target[:rows] = inp.last_row
-            self.counters.held += 1
+            counters.held += 1
             flag = FLAG_HELD
         else:
             target[:rows] = 0
             if policy == "hold":
-                self.counters.held += 1
+                counters.held += 1
                 flag = FLAG_HELD
             else:
-                self.counters.zeros += 1
+                counters.zeros += 1
                 flag = FLAG_ZEROS
         now = time.monotonic()
-        if now - self._missing_note.get(inp.name, -1e9) >= 1.0:
-            self._missing_note[inp.name] = now
-            self.journal.note(f"{inp.name} missing at its deadline (window {w}): {policy} "
-                      f"({self.counters.held} held, {self.counters.zeros} zeros so far)")
-            self.connection.publish_event("missing", signal=inp.name, window=w, policy=policy,
-                               held=self.counters.held, zeros=self.counters.zeros)
+        if now - self._missing_noted_at.get(inp.name, -1e9) >= MISSING_NOTE_EVERY:
+            self._missing_noted_at[inp.name] = now
+            self.journal.note(f"{inp.name} missing at its deadline (window {window}): {policy} "
+                              f"({counters.held} held, {counters.zeros} zeros so far)")
+            self.connection.publish_event("missing", signal=inp.name, window=window, policy=policy,
+                                          held=counters.held, zeros=counters.zeros)
         return flag
 
     # ------------------------------------------------------------------- outputs
-    def _publish(self, w: int, k0: int, flags: int) -> None:
-        output_frame, att = self.node.output_frame, self._attachment
+    def _publish(self, window: int, start: int, flags: int) -> None:
+        output_frame, attachment = self.node.output_frame, self._attachment
         sent = 0
-        for out in self.outputs:
-            if out.ahead or not (out.consumed or out.matched[0]):
+        for output in self.outputs:
+            if output.ahead or not (output.consumed or output.matched[0]):
                 continue
-            ratio = out.port.ratio
-            first = k0 if ratio == 1 else -(-k0 // ratio)
-            out.publisher.put(encode(w, first, out.rate, output_frame(out.port), flags), attachment=att)
-            out.published += 1
+            ratio = output.port.ratio
+            first = start if ratio == 1 else -(-start // ratio)
+            output.publisher.put(encode(window, first, output.rate, output_frame(output.port), flags),
+                                 attachment=attachment)
+            output.published += 1
             sent += 1
         self.counters.frames_out += sent
 
-    def _publish_ahead(self, w: int) -> None:
-        if w >= len(self.plan.windows) or (self.control.stop_at is not None and self.plan.windows[w][0] >= self.control.stop_at):
+    def _publish_ahead(self, window: int) -> None:
+        stop_at = self.control.stop_at
+        if window >= len(self.plan.windows):
             return
-        for port, out in self._ahead_ports:
-            if not (out.consumed or out.matched[0]):
+        if stop_at is not None and self.plan.windows[window][0] >= stop_at:
+            return
+        for port, output in self._ahead_ports:
+            if not (output.consumed or output.matched[0]):
                 continue
-            first, rows = self.plan.window_rows(w, port.ratio)
+            first, rows = self.plan.window_rows(window, port.ratio)
             data = self.node.ahead_frame(port, rows)
-            last = FLAG_LAST if w == len(self.plan.windows) - 1 else 0
-            out.publisher.put(encode(w, first, out.rate, data, last), attachment=self._attachment)
-            out.published += 1
+            last = FLAG_LAST if window == len(self.plan.windows) - 1 else 0
+            output.publisher.put(encode(window, first, output.rate, data, last), attachment=self._attachment)
+            output.published += 1
             self.counters.frames_out += 1
 
     # ------------------------------------------------------------------- health
@@ -456,27 +445,27 @@ class NodeRunner(Participant):
         live = self.plan.live
         if live.live and live.reconnect > 0:
             self.journal.note(f"carrying on without {member.label} for up to {live.reconnect:g} s "
-                      f"(inputs from it: {live.missing})")
-            self.loop.later(live.reconnect, lambda m=member: self._gave_up(m))
+                              f"(inputs from it: {live.missing})")
+            self.loop.later(live.reconnect, lambda: self._gave_up(member))
             return
         super().on_lost(member)
 
     def _gave_up(self, member) -> None:
         if member.state == MemberState.LOST:
             self.control.stop_session(None, "lost", f"{member.label} was lost and did not come back within "
-                                            f"{self.plan.live.reconnect:g} s")
+                                                    f"{self.plan.live.reconnect:g} s")
 
     def on_event(self, member, body) -> None:
         if body.get("kind") == "failed" and self.control.stop_now is None:
             self.control.stop_now = Stop("stopped", 2, f"{member.label} failed: {body.get('message', '?')}")
 
     def _counters(self) -> dict:
-        c = self.counters
-        return {"windows": c.windows, "frames_in": c.frames_in, "frames_out": c.frames_out,
-                "gaps": c.gaps, "late": c.late, "held": c.held, "zeros": c.zeros,
-                "rejected": self.rejected, "overruns": c.overruns,
-                "tet_us_mean": round(c.tet_sum / c.windows * 1e6, 1) if c.windows else 0.0,
-                "tet_us_max": round(c.tet_max * 1e6, 1)}
+        counters = self.counters
+        return {"windows": counters.windows, "frames_in": counters.frames_in, "frames_out": counters.frames_out,
+                "gaps": counters.gaps, "late": counters.late, "held": counters.held, "zeros": counters.zeros,
+                "rejected": self.rejected, "overruns": counters.overruns,
+                "tet_us_mean": round(counters.tet_sum / counters.windows * 1e6, 1) if counters.windows else 0.0,
+                "tet_us_max": round(counters.tet_max * 1e6, 1)}
 
     def status(self) -> dict:
         out = super().status()
@@ -484,11 +473,11 @@ class NodeRunner(Participant):
         out.update(self._counters())
         out.update({"window": self.window, "windows_total": len(self.plan.windows),
                     "sample": self.end_sample, "samples": self.plan.samples,
-                    "signals": {f"{s[0]}.{s[1]}": {"rate": model.signal_rate(s),
-                                                   "width": model.blocks[s[0]].out_widths[s[1]],
-                                                   "dtype": model.blocks[s[0]].out_dtypes[s[1]]}
-                                for s in self.plan.node_signals(self.name)},
-                    "events": self.events[-20:]})
+                    "signals": {f"{sig[0]}.{sig[1]}": {"rate": model.signal_rate(sig),
+                                                       "width": model.blocks[sig[0]].out_widths[sig[1]],
+                                                       "dtype": model.blocks[sig[0]].out_dtypes[sig[1]]}
+                                for sig in self.plan.node_signals(self.name)},
+                    "events": self.journal.events[-20:]})
         return out
 
     # ------------------------------------------------------------------- tracing
@@ -498,6 +487,8 @@ class NodeRunner(Participant):
 
 
 class _Failed(Exception):
+    """The node cannot go on: its message says why (and names the node)."""
+
     def __init__(self, message: str):
         super().__init__(message)
         self.message = message
@@ -513,9 +504,7 @@ def _failure(node: str, exc: BaseException) -> _Failed:
 
 def build_node(plan, name: str) -> Node:
     """The node's kernel with every one of its outputs framed (so any can be tapped)."""
-    from ..compiler import load_kernel, plan_node
-    model = plan.model
     outputs = plan.node_signals(name)
-    ahead = [s for s in outputs if s in plan.ahead]
-    node_plan = plan_node(model, name, outputs, plan.frame, ahead)
+    ahead = [sig for sig in outputs if sig in plan.ahead]
+    node_plan = plan_node(plan.model, name, outputs, plan.frame, ahead)
     return Node(node_plan, load_kernel(node_plan.source))

@@ -16,6 +16,7 @@ import threading
 import time
 
 import numpy as np
+import zenoh
 
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_ZEROS, FrameError, decode, signal_key
@@ -39,12 +40,11 @@ def connect(session: str | None, endpoints=(), mode: str = "peer", tls=None, not
     return open_session(conf, (), list(endpoints)), session, info
 
 
-def query_status(z, session: str, timeout: float = 2.0) -> dict:
+def query_status(zenoh_session, session: str, timeout: float = 2.0) -> dict:
     """name -> status dict of every member that answers."""
-    import zenoh
     out = {}
     for kind in ("node", "observer"):   # every member answers (not only the "best" one)
-        for reply in z.get(keys.members_key(session, kind, "status"), timeout=timeout,
+        for reply in zenoh_session.get(keys.members_key(session, kind, "status"), timeout=timeout,
                            target=zenoh.QueryTarget.ALL,
                            consolidation=zenoh.ConsolidationMode.NONE):
             if reply.ok is None:
@@ -57,10 +57,11 @@ def query_status(z, session: str, timeout: float = 2.0) -> dict:
     return out
 
 
-def alive_tokens(z, session: str, timeout: float = 1.0) -> dict:
+def alive_tokens(zenoh_session, session: str, timeout: float = 1.0) -> dict:
+    """(kind, name) -> Token of every member whose liveliness token is there."""
     out = {}
     for kind in ("node", "observer"):   # `**` never matches the verbatim @ chunks
-        for reply in z.liveliness().get(keys.members_key(session, kind), timeout=timeout):
+        for reply in zenoh_session.liveliness().get(keys.members_key(session, kind), timeout=timeout):
             if reply.ok is not None:
                 token = keys.parse_token(str(reply.ok.key_expr))
                 if token is not None:
@@ -69,41 +70,43 @@ def alive_tokens(z, session: str, timeout: float = 1.0) -> dict:
 
 
 def status_table(session: str, statuses: dict, tokens: dict, nodes=()) -> list[str]:
-    names = list(dict.fromkeys(list(nodes) + [n for (k, n) in statuses if k == "node"]
-                               + [n for (k, n) in tokens if k == "node"]))
-    hashes = {t.hash for t in tokens.values()}
+    names = list(dict.fromkeys(list(nodes) + [name for (kind, name) in statuses if kind == "node"]
+                               + [name for (kind, name) in tokens if kind == "node"]))
+    hashes = {token.hash for token in tokens.values()}
     lines = [f"session {session}: {len(names)} nodes, graph hash {', '.join(sorted(hashes)) or '?'}"]
     head = (f"{'node':<14} {'state':<10} {'alive':<5} {'window':>13} {'sample':>10} {'frames in':>9} "
             f"{'out':>9} {'gaps':>5} {'late':>5} {'held':>5} {'zeros':>5} {'rejected':>8} {'TET µs':>13}")
     lines.append(head)
     for name in names:
-        st = statuses.get(("node", name), {})
+        member = statuses.get(("node", name), {})
         alive = "yes" if ("node", name) in tokens else "NO"
-        window = f"{st.get('window', '-')}/{st.get('windows_total', '-')}" if st else "-"
-        tet = f"{st.get('tet_us_mean', 0):.1f}/{st.get('tet_us_max', 0):.0f}" if st else "-"
-        lines.append(f"{name:<14} {st.get('state', 'absent'):<10} {alive:<5} {window:>13} "
-                     f"{st.get('sample', '-'):>10} {st.get('frames_in', '-'):>9} {st.get('frames_out', '-'):>9} "
-                     f"{st.get('gaps', '-'):>5} {st.get('late', '-'):>5} {st.get('held', '-'):>5} "
-                     f"{st.get('zeros', '-'):>5} {st.get('rejected', '-'):>8} {tet:>13}")
-    for (kind, name), st in statuses.items():
+        window = f"{member.get('window', '-')}/{member.get('windows_total', '-')}" if member else "-"
+        tet = f"{member.get('tet_us_mean', 0):.1f}/{member.get('tet_us_max', 0):.0f}" if member else "-"
+        lines.append(f"{name:<14} {member.get('state', 'absent'):<10} {alive:<5} {window:>13} "
+                     f"{member.get('sample', '-'):>10} {member.get('frames_in', '-'):>9} {member.get('frames_out', '-'):>9} "
+                     f"{member.get('gaps', '-'):>5} {member.get('late', '-'):>5} {member.get('held', '-'):>5} "
+                     f"{member.get('zeros', '-'):>5} {member.get('rejected', '-'):>8} {tet:>13}")
+    for (kind, name), member in statuses.items():
         if kind == "observer":
-            lines.append(f"observer {name}: {st.get('state')}, {st.get('windows', 0)} windows collected, "
-                         f"gaps {st.get('gaps', 0)}, rejected {st.get('rejected', 0)}")
+            lines.append(f"observer {name}: {member.get('state')}, {member.get('windows', 0)} windows collected, "
+                         f"gaps {member.get('gaps', 0)}, rejected {member.get('rejected', 0)}")
     return lines
 
 
 def status(session=None, endpoints=(), as_json=False, tls=None, mode="peer", echo=print) -> int:
-    z, sid, info = connect(session, endpoints, mode=mode, tls=tls, note=lambda t: echo(t, file=sys.stderr))
+    zenoh_session, session_id, info = connect(session, endpoints, mode=mode, tls=tls,
+                                       note=lambda text: echo(text, file=sys.stderr))
     try:
-        statuses = query_status(z, sid)
-        tokens = alive_tokens(z, sid)
+        statuses = query_status(zenoh_session, session_id)
+        tokens = alive_tokens(zenoh_session, session_id)
     finally:
-        z.close()
+        zenoh_session.close()
     if as_json:
-        echo(json.dumps({"session": sid, "members": {f"{k}:{n}": v for (k, n), v in statuses.items()},
-                         "alive": sorted(f"{k}:{n}" for k, n in tokens)}, indent=2))
+        echo(json.dumps({"session": session_id,
+                         "members": {f"{kind}:{name}": body for (kind, name), body in statuses.items()},
+                         "alive": sorted(f"{kind}:{name}" for kind, name in tokens)}, indent=2))
         return 0
-    for line in status_table(sid, statuses, tokens, info.nodes if info else ()):
+    for line in status_table(session_id, statuses, tokens, info.nodes if info else ()):
         echo(line)
     return 0
 
@@ -117,16 +120,17 @@ def sparkline(values: np.ndarray, width: int = 32) -> str:
     if values.size > width:      # the mean of each bucket, oldest left
         cut = values[values.size % width:].reshape(width, -1)
         values = cut.mean(axis=1)
-    lo, hi = values.min(), values.max()
-    if hi == lo:
+    low, high = values.min(), values.max()
+    if high == low:
         return SPARK[3] * values.size
-    idx = np.round((values - lo) / (hi - lo) * (len(SPARK) - 1)).astype(int)
-    return "".join(SPARK[i] for i in idx)
+    levels = np.round((values - low) / (high - low) * (len(SPARK) - 1)).astype(int)
+    return "".join(SPARK[level] for level in levels)
 
 
 def _fmt(row) -> str:
     row = np.atleast_1d(row)
-    text = ", ".join(f"{v:.5g}" if isinstance(v, (float, np.floating)) else str(v) for v in row[:6])
+    text = ", ".join(f"{value:.5g}" if isinstance(value, (float, np.floating)) else str(value)
+                     for value in row[:6])
     return text if row.size == 1 else f"[{text}{', …' if row.size > 6 else ''}]"
 
 
@@ -161,7 +165,8 @@ class TapStats:
         if self.last is None:
             return f"{name}: no samples yet ({self.frames} frames)"
         hist = np.fromiter(self.history, float) if self.history else np.zeros(0)
-        flags = [n for f, n in ((FLAG_HELD, "held"), (FLAG_ZEROS, "zeros"), (FLAG_GAP, "gap")) if self.flags & f]
+        flags = [name for flag, name in ((FLAG_HELD, "held"), (FLAG_ZEROS, "zeros"), (FLAG_GAP, "gap"))
+                 if self.flags & flag]
         rate = self.samples / seconds if seconds > 0 else 0.0
         return (f"{name}  t={self.last_index / self.rate:.3f} s  {_fmt(self.last)}  "
                 f"min {np.nanmin(hist):.4g} max {np.nanmax(hist):.4g}  {sparkline(hist)}  "
@@ -171,33 +176,36 @@ class TapStats:
 
 def tap(target: str, session=None, endpoints=(), frames: int | None = None, seconds: float | None = None,
         interval: float = 0.5, values: bool = False, tls=None, mode="peer", echo=print) -> int:
-    z, sid, info = connect(session, endpoints, mode=mode, tls=tls, note=lambda t: echo(t, file=sys.stderr))
+    zenoh_session, session_id, info = connect(session, endpoints, mode=mode, tls=tls,
+                                       note=lambda text: echo(text, file=sys.stderr))
     try:
-        return _tap(z, sid, target, frames, seconds, interval, values, echo)
+        return _tap(zenoh_session, session_id, target, frames, seconds, interval, values, echo)
     finally:
-        z.close()
+        zenoh_session.close()
 
 
-def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
+def _tap(zenoh_session, session_id, target, frames, seconds, interval, values, echo) -> int:
     block, dot, port = target.rpartition(".")
-    statuses = query_status(z, sid)
+    statuses = query_status(zenoh_session, session_id)
     signals = {}
-    for (kind, _), st in statuses.items():
-        signals.update(st.get("signals", {}))
+    for body in statuses.values():
+        signals.update(body.get("signals", {}))
     if not statuses:
-        raise UserError(f"session {sid}: no node answered", hint="is the session still running?")
+        raise UserError(f"session {session_id}: no node answered", hint="is the session still running?")
     if not dot or target not in signals:
-        raise UserError(f"tap {target}: no such block output in session {sid}", loc=Loc("tap"),
+        raise UserError(f"tap {target}: no such block output in session {session_id}", loc=Loc("tap"),
                         allowed=one_of(sorted(signals)), hint=did_you_mean(target, signals))
     spec = signals[target]
     stats = TapStats(float(spec["rate"]))
     incoming = collections.deque()
-    sub = z.declare_subscriber(signal_key(sid, block, port), lambda smp: incoming.append(smp.payload.to_bytes()))
+    subscriber = zenoh_session.declare_subscriber(signal_key(session_id, block, port),
+                                                  lambda sample: incoming.append(sample.payload.to_bytes()))
     ended = threading.Event()
-    live = z.liveliness().declare_subscriber(
-        keys.members_key(sid, "node"), lambda smp: ended.set() if str(smp.kind).endswith("DELETE") else None)
+    live = zenoh_session.liveliness().declare_subscriber(
+        keys.members_key(session_id, "node"),
+        lambda sample: ended.set() if str(sample.kind).endswith("DELETE") else None)
     stop = threading.Event()
-    previous = signal.signal(signal.SIGINT, lambda *a: stop.set())
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     start = time.monotonic()
     next_line = start + interval
     status = 0
@@ -212,8 +220,8 @@ def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
                     continue
                 stats.add(frame)
                 if values:
-                    for i, row in enumerate(frame.data):
-                        echo(f"{(frame.first + i) / stats.rate:.6f} {_fmt(row)}")
+                    for offset, row in enumerate(frame.data):
+                        echo(f"{(frame.first + offset) / stats.rate:.6f} {_fmt(row)}")
                 if frames is not None and stats.frames >= frames:
                     stop.set()
                     break
@@ -224,14 +232,14 @@ def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
             if seconds is not None and now - start >= seconds:
                 break
             if stats.ended or (ended.is_set() and not incoming):
-                if not alive_tokens(z, sid, timeout=0.3):
-                    echo(f"session {sid} ended")
+                if not alive_tokens(zenoh_session, session_id, timeout=0.3):
+                    echo(f"session {session_id} ended")
                     break
                 ended.clear()
             time.sleep(0.01)
     finally:
         signal.signal(signal.SIGINT, previous)
-        sub.undeclare()
+        subscriber.undeclare()
         live.undeclare()
     if not values:
         echo(stats.line(target, time.monotonic() - start))
@@ -242,11 +250,12 @@ def _tap(z, sid, target, frames, seconds, interval, values, echo) -> int:
 def router(listen=(), connect=(), tls=None, echo=print, ready=None) -> int:
     """A zenoh router in this Python process, until Ctrl-C or SIGTERM."""
     listen = list(listen) or [ROUTER_DEFAULT]
-    z = open_session(zenoh_config("router", listen, connect, tls=tls), listen, connect)
+    zenoh_session = open_session(zenoh_config("router", listen, connect, tls=tls), listen, connect)
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *a: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {signum: signal.signal(signum, lambda *_: stop.set())
+                for signum in (signal.SIGINT, signal.SIGTERM)}
     try:
-        echo(f"rehabflow router {z.info.zid()} listening on {', '.join(listen)}"
+        echo(f"rehabflow router {zenoh_session.info.zid()} listening on {', '.join(listen)}"
              + (f", connected to {', '.join(connect)}" if connect else ""))
         echo(f"nodes join with: rehabflow node GRAPH --node NAME --mode client --connect {listen[0]} "
              "--session ID   (Ctrl-C stops the router)")
@@ -255,7 +264,7 @@ def router(listen=(), connect=(), tls=None, echo=print, ready=None) -> int:
         while not stop.wait(0.2):
             pass
     finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        z.close()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        zenoh_session.close()
     return 0

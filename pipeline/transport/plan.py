@@ -70,6 +70,9 @@ class LiveOptions:
 
 @dataclass
 class RunPlan:
+    """The run every member of a session agrees on: model, session id, frame, length, changes
+    and live options; from them the windows, producers, consumers, stoppers and the hash."""
+
     model: Model
     session: str
     frame: int
@@ -93,17 +96,17 @@ class RunPlan:
         self.hash = self._hash()
 
     # -- the schedule --
-    def window_rows(self, w: int, ratio: int, n: int | None = None) -> tuple[int, int]:
-        """(first sample index at the signal's rate, rows) of window w (n: its length if cut)."""
-        k0, full = self.windows[w]
-        return -(-k0 // ratio), ticks(k0, full if n is None else n, ratio)
+    def window_rows(self, window: int, ratio: int, length: int | None = None) -> tuple[int, int]:
+        """(first sample index at the signal's rate, rows) of a window (`length`: its length if cut)."""
+        start, full = self.windows[window]
+        return -(-start // ratio), ticks(start, full if length is None else length, ratio)
 
     @property
     def frame_seconds(self) -> float:
         return self.frame / self.model.base_rate / (self.live.speed or 1.0)
 
     def node_signals(self, node: str) -> list[tuple]:
-        return [s for s in self.model.signals() if self.producer[s] == node]
+        return [sig for sig in self.model.signals() if self.producer[sig] == node]
 
     def downstream(self, node: str) -> set:
         """The nodes that read any signal of `node` (they give it credit)."""
@@ -120,9 +123,10 @@ class RunPlan:
         model = self.model
         body = {
             "graph": resolved_graph(model),
-            "code": sorted({f"{i.cls.type}:{i.cls.source_hash()}" for i in model.blocks.values()}),
+            "code": sorted({f"{info.cls.type}:{info.cls.source_hash()}" for info in model.blocks.values()}),
             "frame": self.frame, "samples": self.samples,
-            "changes": [[c.sample, c.block, c.param, repr(c.value)] for c in self.changes],
+            "changes": [[change.sample, change.block, change.param, repr(change.value)]
+                        for change in self.changes],
             "live": [self.live.speed, self.live.deadline, self.live.missing, self.live.reconnect],
         }
         text = json.dumps(body, sort_keys=True, default=repr)

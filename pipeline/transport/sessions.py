@@ -24,6 +24,8 @@ def folder() -> Path:
 
 @dataclass
 class SessionInfo:
+    """A session running on this machine, as its members' session files describe it."""
+
     session: str
     graph: str
     hash: str
@@ -83,12 +85,12 @@ def running() -> list[SessionInfo]:
                 remove(path)
         if not files:
             continue
-        first = max(files, key=lambda f: f[1]["created"])[1]
-        endpoints = sorted({e for _, b in files for e in b.get("endpoints", [])})
-        out.append(SessionInfo(first["session"], first.get("graph", "?"), first.get("hash", "?"),
-                               first.get("nodes", []), endpoints, [p.stem for p, _ in files],
-                               min(b["created"] for _, b in files)))
-    return sorted(out, key=lambda s: -s.created)
+        newest = max(files, key=lambda found: found[1]["created"])[1]
+        endpoints = sorted({endpoint for _, body in files for endpoint in body.get("endpoints", [])})
+        out.append(SessionInfo(newest["session"], newest.get("graph", "?"), newest.get("hash", "?"),
+                               newest.get("nodes", []), endpoints, [path.stem for path, _ in files],
+                               min(body["created"] for _, body in files)))
+    return sorted(out, key=lambda info: -info.created)
 
 
 def find(session: str | None, note=None) -> SessionInfo:
@@ -100,7 +102,7 @@ def find(session: str | None, note=None) -> SessionInfo:
                 return info
         raise UserError(f"no session '{session}' is running on this machine",
                         loc=Loc("--session"),
-                        allowed=", ".join(s.session for s in found) or "none is running",
+                        allowed=", ".join(info.session for info in found) or "none is running",
                         hint="for a session on another machine give --connect tcp/HOST:PORT "
                              "and --session ID")
     if not found:
@@ -109,6 +111,6 @@ def find(session: str | None, note=None) -> SessionInfo:
                              "over zenoh; add --zenoh for a single-node graph), or give --connect "
                              "and --session for one elsewhere")
     if len(found) > 1 and note is not None:
-        others = ", ".join(s.session for s in found[1:])
+        others = ", ".join(info.session for info in found[1:])
         note(f"session {found[0].session} (the newest; also running: {others}; choose with --session)")
     return found[0]

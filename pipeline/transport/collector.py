@@ -1,0 +1,246 @@
+"""The launcher's member of a session: it collects the signals asked for, records them, and
+assembles the run's results.
+
+It subscribes to each collected signal as the observer 'run' that every node waits for (so
+nothing is published before it listens) and gives credit to (so nodes never outrun it: a
+recorded edge is never dropped). Frames are recorded as their bytes arrived, except where a
+stop cuts them: while a node that can stop the session (a stopper) has not got past a window,
+frames of that window are held back; once it has, they are written whole, or cut at the stop
+sample.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..compiler import Port
+from ..frames import FLAG_LAST, encode, signal_key
+from ..runtime import ticks
+from . import keys
+from .checks import checked_frame
+from .control import Stop
+from .event_loop import Tag
+from .membership import MemberState
+from .participant import Participant
+from .plan import RunPlan
+from .ports import InputPort
+
+OBSERVER = "run"
+FRAMES_GRACE = 2.0      # s: once every node has ended, how long the frames they sent may trail
+
+
+class Collector(Participant):
+    """The launcher's member: receives the collected signals, records them, assembles results."""
+
+    kind = "observer"
+    paces = False         # it only collects: no need for the live go
+
+    def __init__(self, plan: RunPlan, taps, recorder=None, **options):
+        super().__init__(plan, OBSERVER, **options)
+        self.taps = list(taps)
+        self.recorder = recorder
+        self.frames = {sig: [] for sig in self.taps}           # seq order
+        self.inputs: list[InputPort] = []
+        self.gaps = 0
+        self._held_back = {sig: [] for sig in self.taps}       # (input, frame, bytes) awaiting a stop decision
+        self._changes = sorted(plan.changes, key=lambda change: change.sample)
+        self._frames_deadline: float | None = None
+        self.lost_nodes: list = []
+        self.failures: list = []
+
+    def declare(self) -> None:
+        model, session_id = self.plan.model, self.session_id
+        for index, sig in enumerate(self.taps):
+            producer = self.plan.producer[sig]
+            block = model.blocks[sig[0]]
+            width, dtype = block.out_widths[sig[1]], block.out_dtypes[sig[1]]
+            port = Port(sig, width, dtype, model.ratio(sig[0]), frame_var="", counter=-1)  # no kernel here
+            self.inputs.append(InputPort(port, index, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
+                                         np.dtype(dtype), keys.attachment(session_id, producer)))
+            self.connection.subscribe(signal_key(session_id, *sig),
+                                      lambda sample, index=index: self.loop.inbox.put(_frame_message(index, sample)))
+
+    def nodes(self):
+        return [member for (kind, _), member in self.membership.members.items() if kind == "node"]
+
+    # ------------------------------------------------------------------ frames
+    def handle(self, message) -> None:
+        if message[0] is Tag.FRAME:
+            self._on_frame(message[1], message[2], message[3])
+        else:
+            super().handle(message)
+
+    def _on_frame(self, index, payload, attachment) -> None:
+        inp = self.inputs[index]
+        frame = checked_frame(self.plan, inp, payload, attachment, self.rejections)
+        if frame is None:
+            return
+        if frame.seq != inp.last_seq + 1:
+            self.gaps += frame.seq - inp.last_seq - 1
+            self.journal.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{frame.seq - 1} lost")
+            if not self.plan.live.live and self.control.stop_now is None:
+                self.control.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
+                                                          f"{inp.last_seq + 1}…{frame.seq - 1})")
+        inp.last_seq = frame.seq
+        self.frames[inp.port.signal].append(frame)
+        if self.recorder is not None:
+            self._record(inp, frame, payload)
+        self._advance()
+
+    def _advance(self) -> None:
+        done = min((inp.last_seq + 1 for inp in self.inputs), default=len(self.plan.windows))
+        if done > self.control.completed:
+            self.control.completed = done
+            self.control.flush_progress(at_least=max(1, self.plan.credit // 4))
+            if self.recorder is not None:
+                self._release()
+
+    # ------------------------------------------------------------------ recording
+    def _record(self, inp, frame, payload) -> None:
+        """Frame bytes as received; past a stop sample, cut."""
+        if not self.plan.stoppers:
+            self._write(inp, frame, payload)
+        else:
+            self._held_back[inp.port.signal].append((inp, frame, payload))
+            self._release()
+
+    def _safe_windows(self) -> int:
+        """Windows that no stop can cut any more (every stopping node got past them)."""
+        if not self.plan.stoppers:
+            return len(self.plan.windows)
+        return min(self.membership.members[("node", stopper)].progress for stopper in self.plan.stoppers)
+
+    def _release(self, final: bool = False) -> None:
+        """Write the held-back frames that no stop can cut any more (whole) or that a stop cut
+        (cut); at the end (`final`), all of them."""
+        safe = self._safe_windows()
+        stop_at = self.control.stop_at
+        for sig, held in self._held_back.items():
+            keep = []
+            for inp, frame, payload in held:
+                if frame.seq < safe and not (stop_at is not None and self._end_of(frame) > stop_at):
+                    self._write(inp, frame, payload)
+                elif stop_at is not None or final:
+                    self._write_cut(inp, frame)
+                else:
+                    keep.append((inp, frame, payload))
+            self._held_back[sig] = keep
+        upto = min(safe, self.control.completed)
+        start, length = self.plan.windows[upto - 1] if upto else (0, 0)
+        while self._changes and self._changes[0].sample < start + length:
+            self.recorder.param_change(self._changes.pop(0))
+        self.recorder.frame(0, start + length, {})     # flushes a chunk now and then
+
+    def _end_of(self, frame) -> int:
+        start, length = self.plan.windows[frame.seq]
+        return start + length
+
+    def _write(self, inp, frame, payload) -> None:
+        self.recorder.write_frame(inp.port.signal, payload, frame.first, frame.rate)
+
+    def _write_cut(self, inp, frame) -> None:
+        end = self.control.stop_at if self.control.stop_at is not None else self.plan.samples
+        start, _ = self.plan.windows[frame.seq]
+        if start >= end:
+            return
+        rows = ticks(start, end - start, inp.port.ratio)
+        data = frame.data[:rows]
+        self.recorder.write_frame(inp.port.signal,
+                                  encode(frame.seq, frame.first, frame.rate, data, frame.flags | FLAG_LAST),
+                                  frame.first, frame.rate)
+
+    # ------------------------------------------------------------------ members
+    def on_lost(self, member) -> None:
+        self.lost_nodes.append(member.name)
+        if self.plan.live.live and self.plan.live.reconnect > 0:
+            return          # the nodes decide; they stop the session if it does not come back
+        super().on_lost(member)
+
+    def on_event(self, member, body) -> None:
+        if body.get("kind") == "failed":
+            self.failures.append((member.name, body.get("message", "?")))
+
+    # ------------------------------------------------------------------ the end
+    def collect(self) -> Stop:
+        """Until every node has ended and every frame they sent is in."""
+        control = self.control
+
+        def finished():
+            if not all(member.done or member.state == MemberState.LOST for member in self.nodes()):
+                return False
+            return self._all_frames_in()
+        self.state = "running"
+        self.loop.wait_until(finished)
+        self.state = "finished"
+        if self.recorder is not None:
+            self._release(final=True)
+        control.flush_progress()
+        self.connection.publish_event("finished", windows=control.completed)
+        if self.failures:
+            return Stop("failed", 1, self.failures[0][1])
+        # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a
+        # finished node's event may trail its token): the wait above may end before it runs
+        lost = self.lost_nodes or [member.name for member in self.nodes() if member.state == MemberState.LOST]
+        if lost and control.stop_now is not None and control.stop_now.status:
+            return Stop("failed", 1, control.stop_now.message)
+        if control.stop_now is not None:
+            return control.stop_now
+        return Stop("stopped" if control.stop_at is not None else "complete", 0)
+
+    def _all_frames_in(self) -> bool:
+        if self._frames_deadline is None:
+            self._frames_deadline = time.monotonic() + FRAMES_GRACE
+        if time.monotonic() > self._frames_deadline:
+            return True
+        for inp in self.inputs:
+            member = self.membership.members[("node", inp.producer)]
+            if member.state != MemberState.FINISHED:
+                continue
+            sent = member.info.get("published", {}).get(inp.name)
+            if sent is not None and len(self.frames[inp.port.signal]) < sent:
+                return False
+        return True
+
+    def end_sample(self) -> int:
+        """Where the results end: the stop sample, or where every node got to."""
+        if self.control.stop_at is not None:
+            return self.control.stop_at
+        ends = [int(member.info.get("sample", 0)) for member in self.nodes()
+                if member.state == MemberState.FINISHED]
+        end = min(ends) if ends else 0
+        for inp in self.inputs:        # and no further than what arrived
+            frames = self.frames[inp.port.signal]
+            start, length = self.plan.windows[frames[-1].seq] if frames else (0, 0)
+            end = min(end, start + length) if frames else 0
+        return end
+
+    def signals(self, end: int) -> tuple[dict, dict]:
+        """name -> samples up to `end` of every collected signal, and name -> rate."""
+        out, rates = {}, {}
+        for inp in self.inputs:
+            name, width, np_dtype = inp.name, inp.port.width, inp.dtype
+            rows = ticks(0, end, inp.port.ratio)
+            frames = self.frames[inp.port.signal]
+            if all(frame.seq == index for index, frame in enumerate(frames)):       # complete: join them
+                parts = [frame.data for frame in frames] or [np.zeros((0, width), np_dtype)]
+                data = np.concatenate(parts).astype(np_dtype, copy=False)[:rows]
+            else:       # live, frames lost: each where it belongs, NaN (or 0) where none came
+                data = np.full((rows, width), np.nan if np_dtype.kind == "f" else 0, np_dtype)
+                for frame in frames:
+                    if frame.first < rows:
+                        data[frame.first:frame.first + frame.count] = frame.data[: rows - frame.first]
+            out[name] = data[:, 0] if width == 1 else data
+            rates[name] = inp.rate
+        return out, rates
+
+    def status(self) -> dict:
+        out = super().status()
+        out.update({"windows": self.control.completed, "gaps": self.gaps,
+                    "collecting": [f"{block}.{port}" for block, port in self.taps]})
+        return out
+
+
+def _frame_message(index: int, sample) -> tuple:
+    attachment = sample.attachment
+    return (Tag.FRAME, index, sample.payload.to_bytes(), attachment.to_bytes() if attachment is not None else None)

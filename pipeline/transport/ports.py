@@ -1,0 +1,44 @@
+"""A member's ends of the signals it exchanges: the inputs it receives (a node's remote
+inputs, the collector's collected signals) and a node's outputs."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class InputPort:
+    """A signal this member receives from another node, and what it has received of it."""
+
+    port: object              # compiler.Port
+    index: int
+    name: str                 # "block.port"
+    producer: str             # node name
+    rate: float
+    dtype: np.dtype
+    attachment: bytes         # what its producer's frames carry
+    frames: dict = field(default_factory=dict)   # seq -> Frame, until its window is computed
+    last_seq: int = -1        # highest sequence number received
+    last_row: np.ndarray | None = None           # the last sample received (hold policy)
+    gap: bool = False         # a gap seen since the last window computed
+    target: np.ndarray | None = None             # the kernel's input frame (a view)
+    channel: object = None                       # event_loop.Channel
+
+    @property
+    def ratio(self) -> int:
+        return self.port.ratio
+
+
+@dataclass
+class OutputPort:
+    """A signal a node produces, and the publisher that sends its frames."""
+
+    port: object
+    name: str
+    publisher: object
+    rate: float
+    ahead: bool               # a delay's output sent a window ahead
+    matched: list             # [bool]: someone subscribes, kept current by a matching listener
+    consumed: bool            # another node reads it
+    published: int = 0
