@@ -176,7 +176,7 @@ class Collector(Participant):
         if self.recorder is not None:
             self._release(final=True)
         control.flush_progress()
-        self.connection.publish_event("finished", windows=control.completed)
+        control.publish_finished()
         if self.failures:
             return Stop("failed", 1, self.failures[0][1])
         # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a

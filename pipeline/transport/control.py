@@ -8,7 +8,9 @@
   Ctrl-C); `start` is the leader's go in a live run.
 
 A member learns a stop from the others exactly as from itself: `stop_session` publishes it and
-hands it to this member's own handler.
+hands it to this member's own handler. It also learns a stop sample from whoever knew it when
+saying how far it got (progress, "finished": pipeline.transport.keys), since a stop message
+can be handled after a progress message sent later.
 """
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ class Control:
         self.go_at: float | None = None      # monotonic: live, the leader's go; else this member's start
         self.completed = 0                   # windows completed (what flush_progress announces)
         self._progress_sent = 0              # what it last told the others
+        self._stop_noted: int | None = None  # the lowest stop sample of a stop message noted
         self._connection, self._membership = connection, membership
         self._journal, self._reject = journal, rejections.reject
         self._on_event = on_event
@@ -50,17 +53,28 @@ class Control:
         """Tell the producers how many windows this member has completed (their credit), if
         that is `at_least` more than it last told them."""
         if self._connection.is_open and self.completed - self._progress_sent >= at_least:
-            self._connection.publish_progress(str(self.completed).encode())
+            self._connection.publish_progress(keys.progress_payload(self.completed, self.stop_at))
             self._progress_sent = self.completed
+
+    def publish_finished(self, **fields) -> None:
+        """Say that this member finished, how far it got (`windows`) and, if it knows, where the
+        session stops (`stop`)."""
+        stop = {} if self.stop_at is None else {"stop": self.stop_at}
+        self._connection.publish_event("finished", **fields, windows=self.completed, **stop)
 
     def on_progress(self, key: str, payload: bytes) -> None:
         member = self._membership.member_of_key(key)
         if member is None:
             return
         try:
-            member.progress = max(member.progress, int(payload))
+            windows, stop_at = keys.parse_progress(payload)
         except ValueError:
             self._reject(f"progress message on {key} is not a number: {payload[:40]!r}")
+            return
+        if stop_at is not None and not self._learn_stop(stop_at):
+            self._reject(f"progress message on {key} with an invalid stop sample: {payload[:40]!r}")
+            return
+        member.progress = max(member.progress, windows)
 
     # ------------------------------------------------------------------ events
     def on_event(self, key: str, payload: bytes) -> None:
@@ -76,6 +90,9 @@ class Control:
         if body.get("hash") not in (None, self.plan.hash):
             return
         if kind == "finished":
+            if "stop" in body and not self._learn_stop(body["stop"]):
+                self._reject(f"event on {key} with an invalid stop sample {body['stop']!r}")
+                return
             member.state, member.info = MemberState.FINISHED, body
             member.progress = max(member.progress, int(body.get("windows", 0)))
         elif kind == "failed":
@@ -108,11 +125,11 @@ class Control:
     def _on_stop(self, body: dict) -> None:
         sample = body.get("sample")
         if sample is not None:
-            if isinstance(sample, bool) or not isinstance(sample, int) or sample < 0:
+            if not self._learn_stop(sample):
                 self._reject(f"stop message with an invalid sample {sample!r}")
                 return
-            if self.stop_at is None or sample < self.stop_at:
-                self.stop_at = sample
+            if self._stop_noted is None or sample < self._stop_noted:    # said once, with who and why
+                self._stop_noted = sample
                 self._journal.note(f"the session stops at sample {sample} ({body.get('by', '?')}: "
                                    f"{body.get('reason', '?')})", loud=False)
             return
@@ -122,6 +139,14 @@ class Control:
             message = body.get("message") or f"stopped by {body.get('by', '?')}"
             self.stop_now = Stop("interrupted" if reason == "interrupted" else "stopped", status, message)
             self._journal.note(f"the session stops now: {message}", loud=False)
+
+    def _learn_stop(self, sample) -> bool:
+        """The session stops at `sample` (the earliest stop counts); False if it is no sample."""
+        if isinstance(sample, bool) or not isinstance(sample, int) or sample < 0:
+            return False
+        if self.stop_at is None or sample < self.stop_at:
+            self.stop_at = sample
+        return True
 
     def stop_session(self, sample: int | None, reason: str, message: str = "") -> None:
         """Tell everyone (and this member) that the session ends: at `sample`, or now (None)."""

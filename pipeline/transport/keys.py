@@ -4,8 +4,10 @@ Every key starts with `rehabflow/<session>/`, so two sessions never see each oth
 
     rehabflow/<s>/<block>/<port>                 one signal's frames (pipeline.frames.signal_key)
     rehabflow/<s>/@node/<name>/<hash>.<nonce>    liveliness token of a node (health)
-    rehabflow/<s>/@node/<name>/progress          windows the node has completed (credits, stop)
-    rehabflow/<s>/@node/<name>/event             JSON: ready, finished, failed, lost, missing …
+    rehabflow/<s>/@node/<name>/progress          windows the node has completed (credits), and
+                                                 the stop sample once it knows it: `10 stop=78`
+    rehabflow/<s>/@node/<name>/event             JSON: ready, finished (with the stop sample
+                                                 once known: `stop`), failed, lost, missing …
     rehabflow/<s>/@node/<name>/status            queryable: JSON counters (rehabflow status)
     rehabflow/<s>/@observer/<name>/…             the same for observers (the launcher's collector
                                                  and recorder) that the nodes wait for
@@ -14,6 +16,11 @@ Every key starts with `rehabflow/<session>/`, so two sessions never see each oth
 
 Chunks that start with `@` are verbatim in zenoh: `rehabflow/<s>/**` (signals) never matches a
 service key, and a signal subscriber never sees health or control traffic.
+
+A member that reads how far another got (its progress, its "finished") learns in the same
+message where the session stops, if that member knew: zenoh calls each subscriber's callback on
+a thread of its own, so the stop message itself may be handled later than a progress message
+sent after it (and the collector must not write a window whole that the stop cuts).
 
 Each frame travels with a zenoh attachment `rf1 <session> <node>` naming who sent it; a node
 rejects (counts and logs) frames whose attachment names another session or another producer.
@@ -27,6 +34,7 @@ from ..frames import KEY_PREFIX
 
 SESSION_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
 ATTACHMENT_TAG = b"rf1"
+STOP_FIELD = " stop="        # in a progress message, before the stop sample
 
 
 def service_key(session: str, kind: str, name: str, what: str) -> str:
@@ -40,6 +48,17 @@ def members_key(session: str, kind: str, what: str = "*") -> str:
 
 def control_key(session: str, what: str) -> str:
     return f"{KEY_PREFIX}/{session}/@control/{what}"
+
+
+def progress_payload(windows: int, stop_at: int | None = None) -> bytes:
+    """A progress message: the windows completed and, once the sender knows, the stop sample."""
+    return (str(windows) if stop_at is None else f"{windows}{STOP_FIELD}{stop_at}").encode()
+
+
+def parse_progress(payload: bytes) -> tuple[int, int | None]:
+    """(windows, stop sample or None) of a progress message; ValueError if it is not one."""
+    windows, marker, stop_at = bytes(payload).partition(STOP_FIELD.encode())
+    return int(windows), int(stop_at) if marker else None
 
 
 def attachment(session: str, node: str) -> bytes:

@@ -190,8 +190,7 @@ class NodeRunner(Participant):
         if outcome.state != "failed":
             self.state = outcome.state if outcome.state != "complete" else "finished"
             self.control.flush_progress()
-            self.connection.publish_event("finished", state=outcome.state, sample=self.end_sample,
-                                          windows=self.control.completed, counters=self._counters(),
+            self.control.publish_finished(state=outcome.state, sample=self.end_sample, counters=self._counters(),
                                           published={output.name: output.published for output in self.outputs})
         self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()

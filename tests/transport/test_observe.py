@@ -126,17 +126,22 @@ def test_nodes_run_through_a_router_as_clients(tx, tmp_path):
     assert router.returncode == 0
 
 
+def stops_at_78():
+    """Node 'watch' stops the session at sample 78 (in window 9: samples 72–79); node 'work' is
+    not downstream of it, so it may run on past the stop."""
+    k = np.arange(300)
+    return {"graph": "stops", "rate": 100, "frame": 8,
+            "blocks": {"x": {"type": "from_workspace", "data": k.astype(float)},
+                       "lp": {"type": "butter_lowpass", "cutoff": 10.0},
+                       "flag": {"type": "from_workspace", "data": (k == 77).astype(float)},
+                       "halt": {"type": "stop_simulation"}},
+            "wires": ["x -> lp", "flag -> halt"],
+            "nodes": {"watch": ["flag", "halt"], "work": ["x", "lp"]}}
+
+
 def test_a_recording_over_zenoh_ends_at_the_stop_sample_of_another_node(tx, graph_file, tmp_path):
     from pipeline.recording import load
-    k = np.arange(300)
-    g = {"graph": "stops", "rate": 100, "frame": 8,
-         "blocks": {"x": {"type": "from_workspace", "data": k.astype(float)},
-                    "lp": {"type": "butter_lowpass", "cutoff": 10.0},
-                    "flag": {"type": "from_workspace", "data": (k == 77).astype(float)},
-                    "halt": {"type": "stop_simulation"}},
-         "wires": ["x -> lp", "flag -> halt"],
-         "nodes": {"watch": ["flag", "halt"], "work": ["x", "lp"]}}
-    path = graph_file(g)
+    path = graph_file(stops_at_78())
     out, ref = tmp_path / "zenoh.mcap", tmp_path / "local.mcap"
     proc = tx.cli("run", path, "--duration", 3.0, "--record", out)
     assert proc.returncode == 0, proc.stderr
@@ -146,6 +151,84 @@ def test_a_recording_over_zenoh_ends_at_the_stop_sample_of_another_node(tx, grap
     for name in ("x.out", "lp.out", "flag.out"):
         assert len(a[name].data) == 78 and a[name].data.tobytes() == b[name].data.tobytes(), name
 
+
+class FrameList:
+    """Stands in for the recorder: keeps the frames the collector writes."""
+
+    def __init__(self):
+        self.frames = []
+
+    def write_frame(self, signal, payload, first, rate):
+        from pipeline.frames import decode
+        self.frames.append(decode(payload))
+
+    def param_change(self, change):
+        pass
+
+    def frame(self, *position):
+        pass
+
+
+def said_to_itself(member, count: int) -> dict:
+    """tag -> message of the first `count` messages a lone member hears (its own, through zenoh)."""
+    heard = {}
+    while len(heard) < count:
+        message = member.loop.inbox.get(timeout=30)
+        heard[message[0]] = message
+    return heard
+
+
+@pytest.mark.parametrize("overtaking", ["progress", "finished event"])
+def test_a_stopping_nodes_progress_handled_before_its_stop_still_cuts_the_recording(graph_file, overtaking):
+    """The collector's subscribers for control, progress and events run on different threads:
+    what node 'watch' sends just after its stop at sample 78 (its progress, its "finished") may
+    be handled before the stop. Delivered in that order here: window 9 is still cut at 78."""
+    from pipeline.frames import encode
+    from pipeline.transport import keys
+    from pipeline.transport.collector import Collector
+    from pipeline.transport.event_loop import Tag
+    from pipeline.transport.participant import Participant
+    from pipeline.transport.plan import RunPlan
+    from pipeline.validation import load_model
+    plan = RunPlan(load_model(graph_file(stops_at_78())), "race", 8, 300)
+    recorder = FrameList()
+    quiet = {"managed": True, "log": lambda text: None}
+    collector = Collector(plan, [("x", "out")], recorder, **quiet)
+    watch, work = Participant(plan, "watch", **quiet), Participant(plan, "work", **quiet)
+    try:
+        for member in (collector, watch, work):
+            member.open()          # each on its own (loopback, listening nowhere): it hears only itself
+        collector.declare()
+        x = collector.inputs[0]
+
+        def frame_of_work(window):
+            start, length = plan.windows[window]
+            data = np.arange(start, start + length, dtype=x.dtype).reshape(-1, 1)
+            return (Tag.FRAME, 0, encode(window, start, x.rate, data), keys.attachment(plan.session, "work"))
+        # what 'watch' sends when its kernel stops at sample 78 in window 9 (NodeRunner._loop, .run)
+        watch.control.completed = 10
+        watch.control.stop_session(78, "stop_simulation", "a stop_simulation block in node 'watch'")
+        watch.control.flush_progress()
+        watch.control.publish_finished(state="stopped", sample=78)
+        sent = said_to_itself(watch, 3)
+        work.control.completed = 11
+        work.control.publish_finished(state="stopped", sample=88)
+        work_finished = said_to_itself(work, 1)[Tag.EVENT]
+
+        for window in range(10):
+            collector.handle(frame_of_work(window))      # held back: 'watch' may stop in any of them
+        collector.handle(sent.pop(Tag.PROGRESS if overtaking == "progress" else Tag.EVENT))
+        collector.handle(frame_of_work(10))              # 'work' ran on past the stop
+        for message in sent.values():                    # the stop, at last
+            collector.handle(message)
+        collector.handle(work_finished)
+        outcome = collector.collect()
+    finally:
+        for member in (collector, watch, work):
+            member.close()
+    assert outcome.state == "stopped" and collector.control.stop_at == 78
+    written = np.concatenate([frame.data[:, 0] for frame in recorder.frames])
+    assert written.tolist() == list(range(78))
 
 def test_a_parameter_change_over_processes_matches_in_process(tx, tmp_path):
     out, ref = tmp_path / "zenoh.npz", tmp_path / "local.npz"
