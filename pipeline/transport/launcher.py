@@ -320,3 +320,6 @@ def run_over_zenoh(model, **kw):
 class SessionFailed(RunFailure):
     """A node failed or was lost: the session stopped (the message names the node)."""
 
+    def __init__(self, message: str):
+        Exception.__init__(self, message)
+        self.node, self.block = None, None

@@ -67,7 +67,7 @@ class Participant:
                                membership=self.membership, control=self.control,
                                connection=self.connection, journal=self.journal)
 
-    # ------------------------------------------------------------------ what others read
+    # ------------------------------------------ what the CLI's reports, the launcher and tests read
     @property
     def members(self) -> dict:
         """(kind, name) -> Member: the session's members as this one sees them."""
