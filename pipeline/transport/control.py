@@ -39,7 +39,7 @@ class Control:
     def __init__(self, plan, kind: str, name: str, *, connection, membership, journal, rejections, on_event):
         self.plan, self.kind, self.name = plan, kind, name
         self.stop_at: int | None = None      # the session ends at this sample (stop_simulation)
-        self.stop_now = None                 # Stop: the session ends after the current window
+        self.stop_now: Stop | None = None    # the session ends after the current window
         self.go_at: float | None = None      # monotonic: live, the leader's go; else this member's start
         self.completed = 0                   # windows completed (what flush_progress announces)
         self._progress_sent = 0              # what it last told the others

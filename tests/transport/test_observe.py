@@ -217,10 +217,11 @@ def test_a_stopping_nodes_progress_handled_before_its_stop_still_cuts_the_record
 
         for window in range(10):
             collector.handle(frame_of_work(window))      # held back: 'watch' may stop in any of them
-        collector.handle(sent.pop(Tag.PROGRESS if overtaking == "progress" else Tag.EVENT))
+        first, then = (Tag.PROGRESS, Tag.EVENT) if overtaking == "progress" else (Tag.EVENT, Tag.PROGRESS)
+        collector.handle(sent[first])
         collector.handle(frame_of_work(10))              # 'work' ran on past the stop
-        for message in sent.values():                    # the stop, at last
-            collector.handle(message)
+        collector.handle(sent[Tag.CONTROL])              # the stop, at last
+        collector.handle(sent[then])
         collector.handle(work_finished)
         outcome = collector.collect()
     finally:
