@@ -10,14 +10,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .changes import ParamChange
-from .errors import Loc, UserError, did_you_mean, one_of
-from .graph import parse_value_text
+from .errors import UserError, one_of
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
 from .transport.plan import LiveOptions
-from .validation import Model, load_model
+from .validation import Model, load_model, parse_change
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
 #: else this process; "in-process" (no zenoh), "processes" (even for one node), "threads"
@@ -126,23 +124,4 @@ def _label(graph, model: Model) -> str:
     return str(graph) if isinstance(graph, (str, Path)) else model.name
 
 
-def parse_change(text: str, model: Model) -> ParamChange:
-    """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
-    head, sep, value_text = text.partition("=")
-    when, colon, target = head.partition(":")
-    block, dot, param = target.rpartition(".")
-    try:
-        seconds = float(when)
-    except ValueError:
-        seconds = -1.0
-    if not (sep and colon and dot) or seconds < 0:
-        raise UserError(f"--change {text!r}: expected T:BLOCK.PARAM=VALUE (T in seconds ≥ 0)",
-                        loc=Loc("--change"), allowed="e.g. --change 5:law.k1=20")
-    if block not in model.blocks:
-        raise UserError(f"--change {text!r}: no block named '{block}'", loc=Loc("--change"),
-                        allowed=one_of(model.blocks), hint=did_you_mean(block, model.blocks))
-    value = parse_value_text(value_text, f"--change {text}")
-    return ParamChange(int(round(seconds * model.base_rate)), block, param, value)
-
-
-__all__ = ["PLACEMENTS", "RunReport", "parse_change", "run"]
+__all__ = ["PLACEMENTS", "RunReport", "run"]

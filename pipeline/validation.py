@@ -23,7 +23,8 @@ import numpy as np
 
 from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
-from .graph import UNRESOLVED, FlatBlock, FlatGraph, load_graph
+from .changes import ParamChange
+from .graph import UNRESOLVED, FlatBlock, FlatGraph, load_graph, parse_value_text
 from .registry import load_library
 
 RATE_TOLERANCE = 1e-9
@@ -731,3 +732,23 @@ def plain_value(value):
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value
+
+
+# ---------------------------------------------------------------- parameter changes
+def parse_change(text: str, model: Model) -> ParamChange:
+    """--change T:BLOCK.PARAM=VALUE -> a ParamChange at the base-rate sample of time T."""
+    head, sep, value_text = text.partition("=")
+    when, colon, target = head.partition(":")
+    block, dot, param = target.rpartition(".")
+    try:
+        seconds = float(when)
+    except ValueError:
+        seconds = -1.0
+    if not (sep and colon and dot) or seconds < 0:
+        raise UserError(f"--change {text!r}: expected T:BLOCK.PARAM=VALUE (T in seconds ≥ 0)",
+                        loc=Loc("--change"), allowed="e.g. --change 5:law.k1=20")
+    if block not in model.blocks:
+        raise UserError(f"--change {text!r}: no block named '{block}'", loc=Loc("--change"),
+                        allowed=one_of(model.blocks), hint=did_you_mean(block, model.blocks))
+    value = parse_value_text(value_text, f"--change {text}")
+    return ParamChange(int(round(seconds * model.base_rate)), block, param, value)

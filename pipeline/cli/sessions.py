@@ -1,25 +1,15 @@
 """Commands about sessions over zenoh: node, router, status, tap."""
 from __future__ import annotations
 
-import json
-import os
 import sys
-from pathlib import Path
 
 import click
 
-from ..errors import UserError
 from .app import cli
 from .options import graph_options, observer_options, parse_speed, tls_options, zenoh_options
 
 # Commands import the engine's modules when they run, not when the CLI starts: `rehabflow
 # --help`, `status` or `tap` need neither numpy, numba nor mcap.
-
-
-def _live_options(model, speed):
-    from ..transport.plan import LiveOptions
-    return LiveOptions.from_graph(getattr(model.flat, "live", None), speed)
-
 
 
 @cli.command(help="Run one node of a graph over zenoh: on each machine of a multi-host session, "
@@ -50,53 +40,16 @@ def node(graph, node_name, session, connect, listen, mode, connect_timeout, dura
     if parent is not None:
         from ..transport.launcher import die_with_parent
         die_with_parent(parent)
-    from ..errors import did_you_mean, one_of
-    from ..validation import load_model
-    from ..transport import sessions
-    from ..transport.config import free_port
-    from ..transport.keys import SESSION_ID
-    from ..transport.node_runner import NodeRunner
-    from ..transport.participant import install_signal_handlers
-    from ..transport.plan import RunPlan
-    from ..runner import parse_change
-    tls = tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name)
-    model = load_model(graph, set_args=list(set_args), profile=profile, frame=frame)
-    if node_name not in model.nodes:
-        raise UserError(f"graph {model.name} has no node '{node_name}'", loc=None,
-                        allowed=one_of(model.nodes), hint=did_you_mean(node_name, model.nodes))
-    if samples is None:
-        seconds = duration if duration is not None else model.duration
-        if seconds is None:
-            raise UserError(f"{graph}: no duration; give --duration SECONDS or 'duration:' in the graph")
-        samples = int(round(seconds * model.base_rate))
-    session = session or model.name
-    if not SESSION_ID.match(session):
-        raise UserError(f"--session {session!r}: not a session id", allowed="letters, digits, _ . - (≤ 64)")
-    pace = parse_speed(speed)
-    plan = RunPlan(model, session, int(frame or model.frame), samples,
-                   [parse_change(t, model) for t in changes], _live_options(model, pace))
-    listen = list(listen)
-    if mode == "peer" and not managed and tls is None:   # for `tap` and `status` on this machine
-        listen.append(f"tcp/127.0.0.1:{free_port()}")      # (with TLS, no plain-text listener)
-    runner = NodeRunner(plan, node_name, listen=listen, connect=connect, mode=mode, tls=tls,
-                        connect_timeout=connect_timeout, wait_for=wait_for, managed=managed)
-    install_signal_handlers(runner)
-    path = None if managed else sessions.write(session, f"node-{node_name}", graph=os.path.abspath(graph),
-                                               digest=plan.hash, nodes=list(model.nodes), endpoints=listen)
-    try:
-        if not managed:
-            click.echo(f"node {node_name} of {model.name} (graph hash {plan.hash}), session {session}: "
-                       f"listening on {', '.join(listen) or 'nothing'}"
-                       + (f", connecting to {', '.join(connect)}" if connect else ""), err=True)
-        outcome = runner.run()
-    finally:
-        sessions.remove(path)
+    from ..transport.standalone import run_node
+    done = run_node(graph, node_name, session=session, connect=connect, listen=listen, mode=mode,
+                    connect_timeout=connect_timeout, duration=duration, frame=frame, set_args=set_args,
+                    profile=profile, speed=parse_speed(speed), changes=changes, samples=samples,
+                    wait_for=wait_for, managed=managed,
+                    tls=tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name),
+                    announce=None if managed else lambda text: click.echo(text, err=True))
     if report:
-        Path(report).write_text(json.dumps({"outcome": {"state": outcome.state, "status": outcome.status,
-                                                       "message": outcome.message},
-                                           "status": runner.status(), "events": runner.events,
-                                           "lost": runner.lost_log},
-                                          indent=2, default=str), encoding="utf-8")
+        done.write_report(report)
+    outcome, runner = done.outcome, done.runner
     if not managed or outcome.state == "refused":
         c = runner.counters
         if outcome.state in ("failed", "refused") or outcome.status:
