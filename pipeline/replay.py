@@ -133,34 +133,40 @@ def extract_graph(rec: Recording, folder: Path) -> tuple[Path, Path | None]:
 def plan_replay(rec: Recording, graph=None, maps=(), set_args=(), frame=None) -> ReplayPlan:
     """Plan the replay of `rec` through its recorded graph (graph None) or the edited `graph`:
     substitute the recorded sources, check them against the graph, count the samples."""
-    options = rec.run_options
-    recorded_sets = list(options.get("set", []))
-    workdir = Path(tempfile.mkdtemp(prefix="rehabflow-replay-"))
-    recorded_graph, recorded_profile = extract_graph(rec, workdir)
-    unchanged = graph is None
-    source = recorded_graph if unchanged else Path(graph)
-    # the recorded run options (--set, --profile) apply to the edited graph too; new --set last
-    profile = None
-    if options.get("profile"):
-        profile = str(recorded_profile) if recorded_profile else options["profile"]
-    sets = recorded_sets + list(set_args)
-    types = load_library()
-    errors = Diagnostics()
-    flat = load_graph(source, set_args=sets, profile=profile, is_type=lambda t: t in types, errors=errors)
-    if frame is not None:
-        flat = flat.with_frame(frame)
-    elif options.get("frame"):
-        flat = flat.with_frame(options["frame"])
-    original = validate(flat, errors)      # the graph as written must be valid before substitution
-    substitutions = _substitutions(rec, original, maps)
-    _check_compatible(rec, original, substitutions)
-    model = validate(_substitute(flat, rec, original, substitutions))
+    # the recorded graph files are read (and the model validated) while they are in a scratch
+    # folder; nothing needs them afterwards (the model holds their text)
+    with tempfile.TemporaryDirectory(prefix="rehabflow-replay-") as scratch:
+        flat, errors = _read_graph(rec, graph, set_args, frame, Path(scratch))
+        original = validate(flat, errors)      # the graph as written must be valid before substitution
+        substitutions = _substitutions(rec, original, maps)
+        _check_compatible(rec, original, substitutions)
+        model = validate(_substitute(flat, rec, original, substitutions))
     samples = int(rec.metadata.get("rehabflow.end", {}).get("samples") or round(rec.duration * rec.base_rate))
     recovered = _recovered_samples(rec, model, substitutions) if rec.truncated else None
     if recovered is not None:
         samples = min(samples, recovered)
-    label = f"the recorded graph {rec.info.get('graph_file')}" if unchanged else str(graph)
-    return ReplayPlan(model, substitutions, samples, label, unchanged, recovered)
+    label = f"the recorded graph {rec.info.get('graph_file')}" if graph is None else str(graph)
+    return ReplayPlan(model, substitutions, samples, label, graph is None, recovered)
+
+
+def _read_graph(rec: Recording, graph, set_args, frame, scratch: Path) -> tuple[FlatGraph, Diagnostics]:
+    """The graph to replay through, read with the recorded run options (--set, --profile,
+    --frame; new --set last), and the problems found reading it (validation reports them)."""
+    options = rec.run_options
+    recorded_graph, recorded_profile = extract_graph(rec, scratch)
+    source = recorded_graph if graph is None else Path(graph)
+    profile = None
+    if options.get("profile"):
+        profile = str(recorded_profile) if recorded_profile else options["profile"]
+    types = load_library()
+    errors = Diagnostics()
+    flat = load_graph(source, set_args=list(options.get("set", [])) + list(set_args), profile=profile,
+                      is_type=lambda t: t in types, errors=errors)
+    if frame is not None:
+        flat = flat.with_frame(frame)
+    elif options.get("frame"):
+        flat = flat.with_frame(options["frame"])
+    return flat, errors
 
 
 def _recovered_samples(rec: Recording, model: Model, subs: dict) -> int | None:
