@@ -362,26 +362,17 @@ def _widths(blocks, driver, connections, unsure, errors) -> set:
     """Every signal's width, propagated from the blocks' rules; returns the blocks whose
     output_widths() refused their parameters (reported once, and left out of check())."""
     refused = set()
-    for info in blocks.values():
-        info.out_widths = {o.name: None for o in info.outputs}
-    for _ in range(len(blocks) + 2):
-        changed = False
-        for info in blocks.values():
-            in_w = {p.name: _driver_attr(blocks, driver, info, p.name, "out_widths") for p in info.inputs}
-            out_w = {}
-            if info.name not in refused:
-                try:
-                    out_w = info.inst.output_widths(in_w)
-                except ParamError as exc:      # one problem, one message: not once per pass
-                    _param_error(errors, info.flat, info.cls, exc)
-                    refused.add(info.name)
-            for port, w in out_w.items():
-                if w is not None and info.out_widths.get(port) != w:
-                    info.out_widths[port] = int(w)
-                    changed = True
-            info.in_widths = in_w
-        if not changed:
-            break
+
+    def rule(info, in_widths):
+        if info.name in refused:
+            return {}
+        try:
+            return {port: int(w) for port, w in info.inst.output_widths(in_widths).items() if w is not None}
+        except ParamError as exc:          # one problem, one message: not once per pass
+            _param_error(errors, info.flat, info.cls, exc)
+            refused.add(info.name)
+            return {}
+    _propagate(blocks, driver, "widths", rule)
     for info in blocks.values():
         for port, w in info.out_widths.items():
             if w is None:
@@ -406,21 +397,10 @@ def _widths(blocks, driver, connections, unsure, errors) -> set:
 def _dtypes(blocks, driver, connections, unsure, errors):
     # every output starts unknown: a block's output_dtypes() decides (from_workspace's dtype:
     # parameter, a "same" port's input); what is still unknown after that takes its declaration
-    for info in blocks.values():
-        info.out_dtypes = {o.name: None for o in info.outputs}
-    for _ in range(len(blocks) + 2):
-        changed = False
-        for info in blocks.values():
-            in_d = {p.name: _driver_attr(blocks, driver, info, p.name, "out_dtypes") for p in info.inputs}
-            known = {k: v for k, v in in_d.items() if v is not None}
-            out_d = info.inst.output_dtypes(known) if known or not info.inputs else {}
-            for port, d in out_d.items():
-                if d is not None and port in info.out_dtypes and info.out_dtypes[port] != d:
-                    info.out_dtypes[port] = d
-                    changed = True
-            info.in_dtypes = in_d
-        if not changed:
-            break
+    def rule(info, in_dtypes):
+        known = {k: v for k, v in in_dtypes.items() if v is not None}
+        return info.inst.output_dtypes(known) if known or not info.inputs else {}
+    _propagate(blocks, driver, "dtypes", rule)
     loc_of = {c.dst: c.loc for c in connections}
     for info in blocks.values():
         for o in info.outputs:
@@ -449,6 +429,27 @@ def _dtypes(blocks, driver, connections, unsure, errors):
                            f"({listing})", info.flat.loc, block=info.name, port=members[-1][0],
                            allowed="one dtype for all of " + ", ".join(n for n, _ in members),
                            hint="convert them with data_type_conversion blocks")
+
+
+def _propagate(blocks, driver, what: str, rule) -> None:
+    """Carry a per-port property (widths or dtypes) through the wiring to a fixed point: every
+    output starts unknown (None); each pass gives every block its inputs' current values and
+    takes what `rule(info, inputs)` says of its outputs, until a pass changes nothing."""
+    outputs, inputs = f"out_{what}", f"in_{what}"
+    for info in blocks.values():
+        setattr(info, outputs, {o.name: None for o in info.outputs})
+    for _ in range(len(blocks) + 2):
+        changed = False
+        for info in blocks.values():
+            given = {p.name: _driver_attr(blocks, driver, info, p.name, outputs) for p in info.inputs}
+            known = getattr(info, outputs)
+            for port, value in rule(info, given).items():
+                if value is not None and port in known and known[port] != value:
+                    known[port] = value
+                    changed = True
+            setattr(info, inputs, given)
+        if not changed:
+            break
 
 
 def _driver_attr(blocks, driver, info, port, attr):
