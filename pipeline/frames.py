@@ -116,6 +116,25 @@ def signal_key(session: str, block: str, port: str) -> str:
     return f"{KEY_PREFIX}/{session}/{block}/{port}"
 
 
+def timing_key(session: str, node: str) -> str:
+    """The topic of a node's live frame timing: rehabflow/<session>/@timing/<node>. Its frames
+    have one row per frame of the run (first = the frame's index): start lateness [s], task
+    execution time [s], overrun (0/1); their rate is frames per second."""
+    return f"{KEY_PREFIX}/{session}/@timing/{node}"
+
+
+def parse_timing_key(key: str) -> tuple[str, str] | None:
+    """(session, node) of a timing topic, or None for any other key."""
+    parts = str(key).split("/")
+    if len(parts) != 4 or parts[0] != KEY_PREFIX or parts[2] != "@timing":
+        return None
+    return parts[1], parts[3]
+
+
+#: the columns of a timing frame
+TIMING_COLUMNS = ("lateness_s", "tet_s", "overrun")
+
+
 def parse_signal_key(key: str) -> tuple[str, str, str] | None:
     """(session, block, port) of a signal topic, or None for any other key."""
     parts = str(key).split("/")

@@ -16,7 +16,7 @@ from mcap.records import Attachment, Channel, Message, Metadata
 
 from ..changes import ParamChange
 from ..errors import Loc, UserError, did_you_mean, one_of
-from ..frames import FrameError, decode, parse_signal_key
+from ..frames import FrameError, decode, parse_signal_key, parse_timing_key
 from .chunks import Scan, records
 from .format import MESSAGE_ENCODING, PARAMS_TOPIC, RECORDING_FORMAT
 
@@ -68,6 +68,9 @@ class Recording(Mapping):
     recovered: str = ""              # what a truncated file still gave
     messages: int = 0
     chunks: int = 0
+    #: a live run's frame timing per node: a Signal of rows (start lateness s, TET s, overrun)
+    #: indexed by frame (its rate: frames per second)
+    timing: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> Signal:
         try:
@@ -143,16 +146,19 @@ def read_recording(path: Path) -> Recording:
     scan = Scan()
     contents = _Contents.read(path, scan)
     info = _recording_info(path, contents, scan)
-    signals = {}
+    signals, timing = {}, {}
     for cid, channel in contents.channels.items():
-        parsed = parse_signal_key(channel.topic)
-        if parsed is None or channel.message_encoding != MESSAGE_ENCODING:
+        if channel.message_encoding != MESSAGE_ENCODING:
             continue
-        name = f"{parsed[1]}.{parsed[2]}"
-        signals[name] = _assemble(name, channel, contents.frames.get(cid, []))
+        parsed, node = parse_signal_key(channel.topic), parse_timing_key(channel.topic)
+        if parsed is not None:
+            name = f"{parsed[1]}.{parsed[2]}"
+            signals[name] = _assemble(name, channel, contents.frames.get(cid, []))
+        elif node is not None:
+            timing[node[1]] = _assemble(f"@timing/{node[1]}", channel, contents.frames.get(cid, []))
     rec = Recording(str(path), info.get("session", ""), info, signals, contents.metadata,
                     contents.attachments, sorted(contents.params, key=lambda c: c.sample),
-                    scan.damaged, "", contents.messages, scan.chunks)
+                    scan.damaged, "", contents.messages, scan.chunks, timing)
     if scan.damaged:
         kept = ", ".join(f"{n}: {s.index[-1] + 1 if len(s.index) else 0} samples"
                          for n, s in list(signals.items())[:4])

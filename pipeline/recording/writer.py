@@ -21,8 +21,9 @@ from mcap.writer import CompressionType, Writer
 
 from ..changes import ParamChange
 from ..errors import Loc, UserError
-from ..frames import encode, signal_key
+from ..frames import TIMING_COLUMNS, encode, signal_key, timing_key
 from ..runtime import Listener
+from ..runtime.ending import Ending
 from ..validation import plain_value, resolved_graph
 from .format import (FRAME_LAYOUT, MESSAGE_ENCODING, PARAMS_TOPIC, PROFILE, RECORDING_FORMAT,
                      SCHEMA_ENCODING, SCHEMA_NAME, versions)
@@ -73,6 +74,7 @@ class Recorder(Listener):
                  "none": CompressionType.NONE}[compression]
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=codec)
         self._channels: dict = {}
+        self._timing_channels: dict = {}     # node -> channel of its frame timing
         self._pending: dict = {}
         self._seq: dict = {}
         self._last_flush = time.monotonic()
@@ -101,6 +103,7 @@ class Recorder(Listener):
         w = self._writer
         w.start(profile=PROFILE, library=f"rehabflow {versions()['rehabflow']}")
         schema = w.register_schema(SCHEMA_NAME, SCHEMA_ENCODING, json.dumps(FRAME_LAYOUT).encode())
+        self._frame_schema, self.frame_samples = schema, int(frame)
         for sig in taps:
             info = self.model.blocks[sig[0]]
             meta = {"block": sig[0], "port": sig[1], "rate": repr(self.model.signal_rate(sig)),
@@ -141,6 +144,8 @@ class Recorder(Listener):
                     self._add_raw(*item[1:])
                 elif kind == "param":
                     self._add_param(item[1])
+                elif kind == "timing":
+                    self._add_timing(*item[1:])
                 elif kind == "end":
                     self._finish(item[1])
                     return
@@ -190,6 +195,9 @@ class Recorder(Listener):
     def param_change(self, change: ParamChange) -> None:
         self._send(("param", change))
 
+    def timing(self, node: str, first_frame: int, rows) -> None:
+        self._send(("timing", node, first_frame, np.array(rows, dtype=np.float64)))
+
     def end(self, result) -> None:
         if not self._started:
             self._file.close()
@@ -207,11 +215,31 @@ class Recorder(Listener):
         self._writer.add_message(self._params_channel, log_time=time.time_ns(), publish_time=t,
                                  data=json.dumps(body).encode(), sequence=0)
 
+    def _add_timing(self, node: str, first_frame: int, rows: np.ndarray) -> None:
+        """A node's frame timing, on its own channel (registered when its first rows come)."""
+        channel = self._timing_channels.get(node)
+        frames_per_second = self.model.base_rate / self.frame_samples
+        if channel is None:
+            channel = self._writer.register_channel(
+                topic=timing_key(self.session_id, node), message_encoding=MESSAGE_ENCODING,
+                schema_id=self._frame_schema,
+                metadata={"node": node, "columns": ",".join(TIMING_COLUMNS), "width": str(len(TIMING_COLUMNS)),
+                          "rate": repr(frames_per_second), "dtype": "float64"})
+            self._timing_channels[node] = channel
+        message = encode(first_frame, first_frame, frames_per_second, rows)
+        self._writer.add_message(channel, log_time=time.time_ns(),
+                                 publish_time=int(round(first_frame / frames_per_second * 1e9)),
+                                 data=message, sequence=first_frame & 0xFFFFFFFF)
+
     def _finish(self, result) -> None:
         self._write_pending(force=True)
+        # the last chunk reaches the file before the end record: a file cut short never
+        # carries an end record claiming more than it holds
+        self._writer.flush()
+        ending = result.ending if result is not None else Ending("failed", "the session failed")
         self._writer.add_metadata("rehabflow.end", {
             "samples": str(result.samples if result else self.samples),
-            "outcome": "complete" if result is not None else "failed",
+            "outcome": ending.outcome, "message": ending.message,
             "stopped_by_graph": str(bool(result and result.stopped_early)).lower()})
         self._writer.finish()
 

@@ -10,6 +10,7 @@ import numpy as np
 from ..changes import ParamChange
 from ..errors import Loc, UserError
 from ..validation import Model
+from .ending import Ending
 
 if TYPE_CHECKING:
     from .session import Session
@@ -27,8 +28,13 @@ class Listener:
     def param_change(self, change: ParamChange) -> None:
         pass
 
-    def end(self, result: "Result | None") -> None:
-        """Called once at the end; result is None when the run failed."""
+    def end(self, result: "Result") -> None:
+        """Called once at the end, however the run ended (result.ending says how; its signals
+        and samples hold what was computed until then)."""
+
+    def timing(self, node: str, first_frame: int, rows: np.ndarray) -> None:
+        """A live run's frame timing of one node: rows (frames × 3) of start lateness [s], task
+        execution time [s] and overrun (0/1), for frames first_frame, first_frame + 1, …"""
 
 
 @dataclass
@@ -40,6 +46,8 @@ class Result:
     seconds: float                     # wall time of the run loop
     stopped_early: bool = False
     startup: dict = field(default_factory=dict)
+    ending: Ending = field(default_factory=Ending)
+    timing: dict = field(default_factory=dict)     # live: node -> TimingStats.summary()
 
     def save(self, path, names=None) -> None:
         """Write signals (all, or those in `names`) to an .npz: "block.port" arrays and their

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -11,8 +12,10 @@ from ..changes import ParamChange
 from ..compiler import load_kernel, plan_node
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..validation import Model, ahead_signals
+from .ending import Ending, ending_of
 from .listener import Result, _Collector
 from .node import Node, RunFailure
+from .pacing import LivePacing, Pacer
 from .schedule import Schedule, ticks
 
 
@@ -77,29 +80,45 @@ class Session:
             node.reset()
 
     def run(self, samples: int, listeners=(), keep: bool = True, speed: float | None = None,
-            changes=()) -> Result:
+            changes=(), live: LivePacing | None = None) -> Result:
         """Run base-rate samples 0 … samples-1.
 
         listeners see every tapped frame; keep=True also collects them into Result.signals.
-        speed paces the run at that multiple of real time (None: as fast as possible).
+        speed paces the run at that multiple of real time (None: as fast as possible); live
+        says how (overrun policy, start instant; default: warn, now).
         changes: ParamChange values applied exactly at their sample (frames are split there).
+        However the run ends, the I/O blocks go to their safe state and close first, then every
+        listener ends with the result so far and its Ending (the exception is raised again).
         """
         self.reset()
         for change in changes:
             self.check_change(change)
         collector = _Collector(self.taps) if keep else None
         listeners = list(listeners) + ([collector] if collector else [])
+        progress = _Progress()
+        pacer = None
+        if speed is not None:
+            live = live or LivePacing()
+            pacer = Pacer(self.model.base_rate, speed, self.frame, live.overrun, live.warn)
         for listener in listeners:
             listener.begin(self)
-        for node in self.nodes.values():
-            node.open()
-        result = None
+        ending = Ending("failed", "the run did not start")
         try:
-            k0, stopped, seconds = self._loop(samples, listeners, speed, sorted(changes, key=lambda c: c.sample))
-            result = self._result(collector, k0, seconds, stopped)
+            for node in self.nodes.values():
+                if pacer is not None:
+                    node.live_check()
+                node.open()
+            if pacer is not None:
+                pacer.t0 = live.start_at()      # everything is open: the clock starts now
+            self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress)
+            ending = Ending("stopped" if progress.stopped else "complete")
+        except BaseException as exc:
+            ending = ending_of(exc)
+            raise
         finally:
             for node in self.nodes.values():
                 node.close()
+            result = self._result(collector, progress, ending, pacer)
             for listener in listeners:
                 listener.end(result)
         return result
@@ -107,28 +126,31 @@ class Session:
     def check_change(self, change: ParamChange) -> None:
         self.node_of(change.block).check_param(change.block, change.param, change.value)
 
-    def _loop(self, samples, listeners, speed, changes):
-        reached = batch_start = 0          # base samples run so far; the batch's first one
-        stopped = False
-        start = time.perf_counter()
+    def _loop(self, samples, listeners, pacer, changes, progress) -> None:
+        progress.start = time.perf_counter()
         pending = list(changes)
         taps = [(sig,) + self._producer[sig] for sig in self.taps]
         per_frame = [(sig, node, port) for sig, node, port in taps if not port.batched]
         held = {sig: [] for sig, _, _ in per_frame}
         stoppable = [node for node in self.nodes.values() if node.plan.uses_stop]
         steps = [(node, node.stepper()) for node in self.nodes.values()]
+        timing = _TimingBatch(listeners) if pacer is not None else None
         for node in self.nodes.values():
             if node.plan.ahead:
                 node.step(0, 0)      # the first frame of each delay sent ahead: its initial state
-        for k0, n in Schedule(samples, self.frame, changes):
+        windows = Schedule(samples, self.frame, changes)
+        for w, (k0, n) in enumerate(windows):
             while pending and pending[0].sample <= k0:
                 change = pending.pop(0)
                 self.node_of(change.block).set_param(change.block, change.param, change.value)
                 for listener in listeners:
                     listener.param_change(change)
-            if k0 + n - batch_start > self.batch_samples and k0 > batch_start:
-                self._deliver(batch_start, k0, taps, held, listeners)
-                batch_start = k0
+            if k0 + n - progress.batch_start > self.batch_samples and k0 > progress.batch_start:
+                self._deliver(progress.batch_start, k0, taps, held, listeners)
+                if timing is not None:
+                    timing.flush()
+                progress.batch_start = k0
+            lateness = pacer.release(k0 + n) if pacer is not None else 0.0
             done = n
             for node in self.nodes.values():     # frames sent ahead, before anyone overwrites them
                 for port in node.remote_inputs:
@@ -150,16 +172,17 @@ class Session:
                     raise node.failure(exc) from exc
             for sig, node, port in per_frame:
                 held[sig].append(node.output_frame(port)[: ticks(k0, done, port.ratio)].copy())
-            reached = k0 + done
+            progress.reached = k0 + done
             if any(node.stop_requested for node in stoppable):
-                stopped = True
+                progress.stopped = True
                 break
-            if speed:
-                lag = start + reached / self.model.base_rate / speed - time.perf_counter()
-                if lag > 0:
-                    time.sleep(lag)
-        self._deliver(batch_start, reached, taps, held, listeners)
-        return reached, stopped, time.perf_counter() - start
+            if pacer is not None:
+                following = windows[w + 1] if w + 1 < len(windows) else (k0 + n, self.frame)
+                timing.add(w, pacer.done(sum(following), lateness))
+        self._deliver(progress.batch_start, progress.reached, taps, held, listeners)
+        if timing is not None:
+            timing.flush()
+        progress.batch_start = progress.reached
 
     def _deliver(self, first: int, end: int, taps, held, listeners) -> None:
         """Hand the samples of base samples first … end-1 to the listeners."""
@@ -177,7 +200,7 @@ class Session:
         for listener in listeners:
             listener.frame(first, end - first, frames)
 
-    def _result(self, collector, k0, seconds, stopped) -> Result:
+    def _result(self, collector, progress, ending, pacer) -> Result:
         signals, rates = {}, {}
         for sig in self.taps:
             name = f"{sig[0]}.{sig[1]}"
@@ -189,7 +212,44 @@ class Session:
             parts = collector.chunks[sig]
             data = np.concatenate(parts) if parts else np.zeros((0, width), dtype)
             signals[name] = data[:, 0] if width == 1 else data
-        return Result(self.model, signals, rates, k0, seconds, stopped, dict(self.startup))
+        seconds = time.perf_counter() - progress.start if progress.start else 0.0
+        timing = {"session": pacer.stats.summary()} if pacer is not None else {}
+        return Result(self.model, signals, rates, progress.reached, seconds, progress.stopped,
+                      dict(self.startup), ending, timing)
+
+
+@dataclass
+class _Progress:
+    """How far a run got (kept outside the loop, so a run that ends by an exception still
+    knows): base samples run, the first sample of the batch not yet delivered, whether a block
+    stopped it, when its loop started."""
+
+    reached: int = 0
+    batch_start: int = 0
+    stopped: bool = False
+    start: float = 0.0
+
+
+class _TimingBatch:
+    """A live run's frame timing, handed to the listeners with each batch of signals."""
+
+    def __init__(self, listeners):
+        self.listeners = listeners
+        self.rows: list = []
+        self.first = 0
+
+    def add(self, window: int, timing) -> None:
+        if not self.rows:
+            self.first = window
+        self.rows.append((timing.lateness, timing.tet, float(timing.overran)))
+
+    def flush(self) -> None:
+        if not self.rows:
+            return
+        rows = np.asarray(self.rows, dtype=np.float64)
+        for listener in self.listeners:
+            listener.timing("session", self.first, rows)
+        self.rows = []
 
 
 def resolve_signal(model: Model, name, option: str) -> tuple:

@@ -1,0 +1,172 @@
+"""Live runs: frames paced by the monotonic clock, their task execution time measured, overruns
+handled by a declared policy — what xPC Target does for a real-time target application.
+
+**When a frame runs.** Frame w covers base-rate samples [k0, k0+n). It is *released* when its
+last sample is due, at R_w = t0 + (k0 + n) / (rate · speed): by then a device has acquired those
+samples, so a live source's `produce(k0, n)` can return them. Its deadline is the next frame's
+release. t0 is the session's start instant, shared by every node of a session (a node converts
+the leader's wall-clock start instant to its own monotonic clock), so nodes stay in step through
+their deadlines, never by free-running loops.
+
+**How it waits.** Until R_w − SPIN it sleeps; the rest it spins on the clock. On this 2-vCPU VM
+`time.sleep` wakes a median 80–100 µs late (the kernel's timer slack and the scheduler; see
+bench/live_bench.py), so sleeping to R_w itself would start every frame that late; spinning the
+last SPIN = 200 µs makes the median start a few µs late and costs at most 200 µs of CPU per frame
+(2% of a core at 100 frames/s, 20% at 1000/s). Scheduling delays beyond that (another process
+holding the core) are not something a Python loop can spin away: `priority: realtime` (SCHED_FIFO)
+is for that.
+
+**What it measures**, per frame: the start lateness (actual start − R_w, the frame-start jitter),
+the task execution time TET (end of the frame's work − its start: kernel and I/O), and whether it
+overran (ended after its deadline). A frame that overruns pushes the next one late; the pacer never
+skips a frame (a skipped frame would corrupt filter state and the sample clock), it runs late ones
+back to back until it has caught up.
+
+**Overrun policy** (`live: {overrun: …}`): count (only count), warn (count and say so, at most
+once a second), stop (end the run: the sinks go to their safe state and the recording says why).
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+
+SPIN = 200e-6              # s: spun on the clock before a release instead of slept (see above)
+OVERRUN_POLICIES = ("count", "warn", "stop")
+PRIORITIES = ("normal", "realtime")
+WINDOW_SECONDS = 5.0       # the statistics shown live cover this much wall time
+
+
+class Overrun(Exception):
+    """The overrun policy `stop` ended the run."""
+
+    def __init__(self, frame: int, tet: float, period: float):
+        super().__init__(f"frame {frame} overran its deadline: task execution time {tet * 1e3:.3f} ms "
+                         f"for a frame of {period * 1e3:.3f} ms (overrun policy: stop)")
+        self.frame = frame
+
+
+@dataclass
+class FrameTiming:
+    """One frame's timing, seconds: how late it started, how long its work took, whether it
+    ended after its deadline."""
+
+    lateness: float
+    tet: float
+    overran: bool
+
+
+class TimingStats:
+    """The timing of the last frames (a ring) and counts since the start of the run."""
+
+    def __init__(self, frames: int):
+        self.size = max(int(frames), 1)
+        self.lateness = np.zeros(self.size)
+        self.tet = np.zeros(self.size)
+        self.count = 0
+        self.overruns = 0
+        self.misses = 0              # inputs missing at their deadline (a node's transport counts them)
+        self.lateness_max = 0.0
+        self.tet_max = 0.0
+
+    def add(self, timing: FrameTiming) -> None:
+        i = self.count % self.size
+        self.lateness[i], self.tet[i] = timing.lateness, timing.tet
+        self.count += 1
+        self.overruns += timing.overran
+        self.lateness_max = max(self.lateness_max, timing.lateness)
+        self.tet_max = max(self.tet_max, timing.tet)
+
+    def summary(self) -> dict:
+        """Median, p99 and max (µs) over the recent frames, the maxima and counts of the run."""
+        n = min(self.count, self.size)
+        late, tet = self.lateness[:n] * 1e6, self.tet[:n] * 1e6
+        pick = (lambda a, q: round(float(np.percentile(a, q)), 1)) if n else (lambda a, q: 0.0)
+        return {"frames": self.count, "overruns": self.overruns, "misses": self.misses,
+                "tet_us": {"p50": pick(tet, 50), "p99": pick(tet, 99), "max": round(float(tet.max()), 1) if n else 0.0,
+                           "run_max": round(self.tet_max * 1e6, 1)},
+                "jitter_us": {"p50": pick(late, 50), "p99": pick(late, 99),
+                              "max": round(float(late.max()), 1) if n else 0.0,
+                              "run_max": round(self.lateness_max * 1e6, 1)}}
+
+
+@dataclass
+class LivePacing:
+    """How a live run is paced: the overrun policy, the start instant t0 (monotonic seconds;
+    None: when the run starts), where warnings go."""
+
+    overrun: str = "warn"
+    t0: float | None = None
+    warn: object = None
+
+    def start_at(self) -> float:
+        return time.monotonic() if self.t0 is None else self.t0
+
+
+class Pacer:
+    """Releases frames at their instants on the monotonic clock and times them. `t0` (monotonic
+    seconds) is the instant sample 0 was due: set it when the run starts."""
+
+    def __init__(self, base_rate: float, speed: float, frame: int, policy: str = "warn",
+                 warn=None, spin: float = SPIN, t0: float = 0.0):
+        if policy not in OVERRUN_POLICIES:
+            raise UserError(f"live: overrun must be one of {', '.join(OVERRUN_POLICIES)}, got {policy!r}")
+        self.seconds_per_sample = 1.0 / (base_rate * speed)
+        self.t0, self.policy, self.spin = t0, policy, spin
+        self.warn = warn or (lambda text: None)
+        self._warned_at = -1.0
+        self.stats = TimingStats(int(WINDOW_SECONDS / (frame * self.seconds_per_sample)) + 1)
+        self.frame = 0
+        self._started = 0.0
+
+    def release(self, end_sample: int) -> float:
+        """Wait until the frame ending at `end_sample` is released; returns its lateness (s)."""
+        due = self.t0 + end_sample * self.seconds_per_sample
+        now = time.monotonic()
+        if due - now > self.spin:
+            time.sleep(due - now - self.spin)
+        while True:
+            now = time.monotonic()
+            if now >= due:
+                break
+        self._started = now
+        return now - due
+
+    def done(self, next_end_sample: int, lateness: float) -> FrameTiming:
+        """The frame's work ended now: its timing, counted, and the overrun policy applied
+        (raises Overrun under `stop`). next_end_sample: where the next frame ends (its release
+        is this frame's deadline)."""
+        end = time.monotonic()
+        deadline = self.t0 + next_end_sample * self.seconds_per_sample
+        timing = FrameTiming(lateness, end - self._started, end > deadline)
+        self.stats.add(timing)
+        self.frame += 1
+        if timing.overran:
+            period = deadline - (self._started - lateness)
+            if self.policy == "stop":
+                raise Overrun(self.frame - 1, timing.tet, period)
+            if self.policy == "warn" and end - self._warned_at >= 1.0:
+                self._warned_at = end
+                self.warn(f"overrun at frame {self.frame - 1}: task execution time "
+                          f"{timing.tet * 1e3:.3f} ms, {self.stats.overruns} overrun(s) so far")
+        return timing
+
+
+def set_priority(priority: str) -> None:
+    """`realtime`: this process under SCHED_FIFO, as a real-time target runs (it preempts every
+    ordinary process when its frame is due); a clear error where the system does not allow it.
+    `normal` changes nothing."""
+    if priority not in PRIORITIES:
+        raise UserError(f"live: priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
+    if priority == "normal":
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+    except (OSError, AttributeError) as exc:
+        raise UserError(f"live: priority realtime needs SCHED_FIFO, which this system refused ({exc})",
+                        hint="run as a user allowed real-time scheduling (e.g. rtprio in "
+                             "/etc/security/limits.conf), or use priority: normal") from None
