@@ -2,9 +2,10 @@ import numpy as np
 
 from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
-from .emg_files import FORMATS, at_rate, read_recording
+from .emg_files import FORMATS, at_rate, read_recording, segment
 
 AFTER_END = ("stop", "zero", "hold", "repeat")
+FILE_ONLY = ("channel", "stream", "start", "end")     # parameters of the file backend alone
 
 
 @compiled_helper
@@ -34,12 +35,21 @@ class EmgSource(Block):
                         subject (emg_synthetic) on the `in` port, sampled at the block's ticks
                         by an ADC of full scale ±FS and `bits` bits (Q rounds to the LSB 2·FS/2^bits;
                         bits 0: no quantisation)
-    backend file:       y(k) = gain · s(k)   a recording (.npz with `signal` and `fs`; .npy or
-                        .csv, one column per channel, with `fs` given), read and checked at load
-                        time: a missing or malformed file, NaN or infinite samples, or a rate other
-                        than the block's is refused (unless resample: true, which resamples with
-                        scipy.signal.resample_poly). After the last sample: stop the run, zeros,
-                        hold the last sample, or repeat.
+    backend file:       y(k) = gain · s(k)   a recording, in volts (see below), read and checked
+                        at load time: a missing, malformed or truncated file, NaN or infinite
+                        samples, a channel or stream that is not in the file, a unit that is not
+                        a voltage, or a rate other than the block's is refused (unless
+                        resample: true, which resamples with scipy.signal.resample_poly).
+                        start/end cut seconds start … end of it (end 0: to its end). After the
+                        last sample: stop the run, zeros, hold the last sample, or repeat.
+    Recordings: .npz with `signal` and `fs`; .npy or .csv, one column per channel, with `fs`
+    given (all three in volts); EDF/BDF (edfio: each signal's physical dimension, V/mV/uV/nV);
+    XDF from LabRecorder (pyxdf: a stream's channels at its nominal rate, each channel's <unit>,
+    microvolts assumed where the file gives none); OpenSignals .h5 (h5py: ADC counts of PLUX EMG
+    sensors, mV = raw · 3.0 / 2^bits − 1.5, bits from the device's `resolution`). The last three
+    read their own rate and need the extra: pip install 'rehabflow[emg-files]'. `channel` picks
+    channels by name or 1-based index (default: all); `stream` an XDF stream (name or type) or
+    an OpenSignals device, when the file has several.
     The shipped graphs sample EMG at 2 kHz (their base rate). The DAQ backend (hardware issue)
     will sit behind the same block. Relative file names are relative to the graph file's folder.
     """
@@ -53,6 +63,16 @@ class EmgSource(Block):
         Param("file", "string", default="", doc="file backend: the recording (" + ", ".join(FORMATS) + ")"),
         Param("fs", "float", default=0.0, unit="Hz", range="[0, inf)",
               doc="file backend: the recording's rate (required for .npy and .csv; an .npz carries its own)"),
+        Param("channel", "data", default=None,
+              doc="file backend: the channel(s) to play: a name, a 1-based index, or a list of "
+                  "them (default: every channel of the file)"),
+        Param("stream", "string", default="",
+              doc="file backend: the XDF stream (its name or type) or OpenSignals device (its MAC "
+                  "address), when the file holds several"),
+        Param("start", "float", default=0.0, unit="s", range="[0, inf)",
+              doc="file backend: play the recording from this time"),
+        Param("end", "float", default=0.0, unit="s", range="[0, inf)",
+              doc="file backend: play the recording up to this time (0: to its end)"),
         Param("resample", "bool", default=False,
               doc="file backend: resample a recording whose rate differs from the block's"),
         Param("after_end", "choice", default="stop", choices=AFTER_END,
@@ -77,7 +97,8 @@ class EmgSource(Block):
     def _recording(self):
         """The file's samples and rate, read once (validation and compilation share them)."""
         if getattr(self, "_read", None) is None:
-            self._read = read_recording(str(self.path(self.p.file)), self.p.fs)
+            self._read = read_recording(str(self.path(self.p.file)), self.p.fs, channel=self.p.channel,
+                                        stream=self.p.stream)
         return self._read
 
     def output_widths(self, in_widths):
@@ -91,12 +112,18 @@ class EmgSource(Block):
         elif self.p.file:
             raise ParamError("file", "a file is given but the backend is synthetic",
                              "backend: file, or no file")
+        else:
+            for name in FILE_ONLY:
+                if getattr(self.p, name) not in (None, "", 0.0):
+                    raise ParamError(name, f"'{name}' picks from a recording, but the backend is synthetic",
+                                     f"backend: file, or no {name}")
 
     def _samples(self, ctx):
         """The recording at the block's rate (resampled once if asked)."""
         cached = getattr(self, "_at_rate", None)
         if cached is None or cached[0] != ctx.fs:
             signal, file_fs = self._recording()
+            signal = segment(signal, file_fs, self.p.start, self.p.end, self.p.file)
             cached = (ctx.fs, at_rate(signal, file_fs, ctx.fs, self.p.resample, self.p.file,
                                       "fs" if self.p.fs else "file"))
             self._at_rate = cached
