@@ -1,8 +1,17 @@
 """Examples of every EMG block, for the frame-invariance property test (tests/blocks/
 test_every_block.py): EXAMPLES = {type: [example, ...]}, each example a dict of params, inputs
 (port → samples × width, or 1-D), rate (base, Hz), block_rate, input_rates and samples.
-Inputs come from seeded generators, so every run sees the same numbers."""
+Inputs come from seeded generators, so every run sees the same numbers; the file backend's
+examples replay small recordings of each format, written once per test process."""
+import atexit
+import shutil
+import tempfile
+from pathlib import Path
+
+import edfio
 import numpy as np
+
+from tests.blocks.emg.emg_file_writers import PluxChannel, XdfStream, write_opensignals, write_xdf
 
 FS = 2000.0
 N = 500
@@ -33,11 +42,38 @@ def alpha_ramps(seed, n=N):
     return a.clip(0.0, 1.0)
 
 
+def recordings() -> dict:
+    """An EDF, an XDF and an OpenSignals file of 300 samples at FS, in a temporary folder that
+    is removed when the process exits: {suffix: path}."""
+    folder = Path(tempfile.mkdtemp(prefix="rehabflow-emg-examples-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    rng = np.random.default_rng(16)
+    counts = rng.integers(-32768, 32768, (2, 300)).astype(np.int16)
+    edfio.Edf([edfio.EdfSignal.from_digital(c, FS, label=name, physical_dimension="uV",
+                                            physical_range=(-5000, 5000), digital_range=(-32768, 32767))
+               for c, name in zip(counts, ("EMG FPL", "EMG EDC"))], data_record_duration=0.05
+              ).write(folder / "emg.edf")
+    amplifier = (rng.standard_normal((300, 2)) * 100).astype(np.float32)
+    write_xdf(folder / "emg.xdf", [
+        XdfStream("Amp", "EMG", FS, amplifier, channels=[("FPL", "microvolts"), ("EDC", "mV")]),
+        XdfStream("Events", "Markers", 0, [["grasp"]], channel_format="string")])
+    write_opensignals(folder / "emg.h5", {"00:07:80:3B:46:61": [
+        PluxChannel(1, rng.integers(0, 2 ** 16, 300), "PORT1_CHN1")]}, rate=int(FS))
+    return {suffix: str(folder / f"emg{suffix}") for suffix in (".edf", ".xdf", ".h5")}
+
+
+RECORDINGS = recordings()
+
+
 EXAMPLES = {
     "emg_source": [
         example({"backend": "synthetic", "gain": 2.0, "full_scale": 1.0, "bits": 8},
                 {"in": noise(1, scale=0.4)}),
         example({"backend": "synthetic", "bits": 0}, {"in": noise(2, 2)}, block_rate=1000.0),
+        example({"backend": "file", "file": RECORDINGS[".edf"], "channel": "EMG EDC", "after_end": "repeat"}),
+        example({"backend": "file", "file": RECORDINGS[".xdf"], "stream": "EMG", "channel": [2, 1],
+                 "start": 0.01, "after_end": "hold"}),
+        example({"backend": "file", "file": RECORDINGS[".h5"], "gain": 2.0, "after_end": "zero"}),
     ],
     "emg_synthetic": [
         example({"seed": 5, "activation": [{"rest": 0.05}, {"ramp": 0.05, "to": 1.0}, {"max": 0.1},
