@@ -9,10 +9,16 @@ feeds the graph's `emg_normalize` block, after a settling time. Each phase comes
 
 - the graph's synthetic subject (`emg_synthetic`): its activation is scripted as one rest or
   one maximum-contraction segment;
-- a recording file (.npz, .npy, .csv): it replaces the input of the graph's `emg_source`,
-  which switches to its file backend;
+- a recording file (.npz, .npy, .csv, EDF/BDF, XDF, OpenSignals .h5): it replaces the input of
+  the graph's `emg_source`, which switches to its file backend (`channel` and `stream` pick
+  what to read in it, as that backend's parameters do);
 - an MCAP recording of a session (pipeline.recording): the recorded output of the graph's
   `emg_source` (or the signal named with `signal=`) is fed in the same way.
+
+A phase can be a time range of its recording (`rest_range`, `max_range`: seconds from the
+file's start), so one file holding both a rest and a maximum contraction calibrates alone:
+`--rest FILE --rest-range 0:5 --max FILE --max-range 12:18`. The range is cut at the file's own
+rate, before any resampling, exactly as if the file had been cut there.
 
 Stimulation is off while measuring (every `stim_intensity_law` gets k1 = k2 = 0), as EMG_0 and
 EMG_Max are properties of the subject's EMG, unless `with_stim` is set. The result is refused
@@ -22,6 +28,7 @@ above rest. Otherwise EMG_0 and EMG_Max are written into the subject profile in 
 """
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 from dataclasses import dataclass, field
@@ -37,7 +44,8 @@ from .runtime import Session
 from .validation import validate
 
 REST_KEY, MAX_KEY = "emg_rest", "emg_max"
-RECORDING_SUFFIXES = (".npz", ".npy", ".csv")
+RECORDING_SUFFIXES = (".npz", ".npy", ".csv", ".edf", ".bdf", ".xdf", ".h5")
+RANGE_HELP = "START:END in seconds from the recording's start, e.g. 0:5, or 12: (to its end)"
 DAY = 86400.0   # s: the longest recorded phase read
 
 
@@ -98,11 +106,14 @@ class Calibration:
 def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = None,
               resample: bool = False, signal: str | None = None, seconds: float = 5.0,
               settle: float = 1.0, min_ratio: float = 3.0, with_stim: bool = False,
-              write: bool = True, set_args=None) -> Calibration:
+              write: bool = True, set_args=None, channel=None, stream: str | None = None,
+              rest_range: tuple | None = None, max_range: tuple | None = None) -> Calibration:
     """Measure EMG_0 and EMG_Max with `graph` for the subject profile `subject`, and write them.
 
     rest / maximum: recordings of the two phases; without them the graph's synthetic subject
     performs them (for `seconds` each). The first `settle` seconds of each phase are discarded.
+    channel / stream: what to read in the recordings (emg_source's parameters of those names).
+    rest_range / max_range: (start, end) in seconds of the recording (end None: to its end).
     """
     profile = Path(subject)
     if not profile.is_file():
@@ -111,6 +122,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
     if (rest is None) != (maximum is None):
         raise UserError("give both phases as recordings (--rest FILE --max FILE), or neither "
                         "(the graph's synthetic subject performs them)", loc=Loc("--rest" if rest else "--max"))
+    _refuse_recording_options_without_recordings(rest, channel, stream, rest_range, max_range)
     for name, value in (("--seconds", seconds), ("--min-ratio", min_ratio)):
         if not value > 0:
             raise UserError(f"{name} must be positive, got {value}", loc=Loc(name))
@@ -118,7 +130,8 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
         raise UserError(f"--settle must be ≥ 0, got {settle}", loc=Loc("--settle"))
     phases = []
     with tempfile.TemporaryDirectory(prefix="rehabflow-calibrate-") as scratch:
-        for name, source, level in (("rest", rest, "rest"), ("maximum", maximum, "max")):
+        for name, source, level, cut in (("rest", rest, "rest", rest_range),
+                                         ("maximum", maximum, "max", max_range)):
             flat = _load(graph, profile, set_args)
             envelope = _envelope_signal(flat)
             flat = _prepare(flat, with_stim)
@@ -127,6 +140,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
             else:
                 flat, samples, described = _recorded_phase(flat, Path(source), fs, resample, signal,
                                                            Path(scratch))
+                flat, described = _what_to_read(flat, described, channel, stream, cut, f"--{level}-range")
             phases.append(_measure(flat, envelope, samples, settle, name, described))
     result = Calibration(profile, ".".join(envelope), phases[0], phases[1])
     _check_plausible(result, min_ratio)
@@ -204,6 +218,55 @@ def _recorded_phase(flat, path: Path, fs, resample, signal, scratch: Path) -> tu
     flat = flat.with_params(source, "calibration", **params).without_inputs(source)  # its analogue input goes
     # the file backend ends the run at the recording's last sample: run "up to a day"
     return flat, int(DAY * flat.rate), described
+
+
+def _what_to_read(flat: FlatGraph, described: str, channel, stream, cut, range_option: str):
+    """The recorded phase's channel, stream and time range, as emg_source parameters; each is
+    set by its option, which an error about its value then names."""
+    source = _only(flat, "emg_source", "the recording replaces its EMG")
+    if cut is not None:
+        start, end = cut
+        flat = flat.with_params(source, range_option, start=float(start), end=float(end or 0.0))
+        described += f" from {start:g} s to " + (f"{end:g} s" if end else "its end")
+    if channel is not None:
+        flat = flat.with_params(source, "--channel", channel=channel)
+        described += f", channel {channel}"
+    if stream:
+        flat = flat.with_params(source, "--stream", stream=stream)
+        described += f", stream {stream}"
+    return flat, described
+
+
+def _refuse_recording_options_without_recordings(rest, channel, stream, rest_range, max_range) -> None:
+    given = [name for name, value in (("--channel", channel), ("--stream", stream),
+                                      ("--rest-range", rest_range), ("--max-range", max_range))
+             if value not in (None, "")]
+    if given and rest is None:
+        raise UserError(f"{given[0]} reads from a recording, but the synthetic subject performs the phases",
+                        loc=Loc(given[0]), allowed="with --rest FILE --max FILE")
+
+
+def parse_range(text: str, option: str) -> tuple[float, float | None]:
+    """'START:END' (seconds; either may be left out: ':5', '12:') as (start, end or None)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        start = float(parts[0]) if parts[0].strip() else 0.0
+        end = float(parts[1]) if parts[1].strip() else None
+    except ValueError:
+        raise UserError(f"{option} {text!r}: not a time range", loc=Loc(option), allowed=RANGE_HELP) from None
+    if not (math.isfinite(start) and start >= 0) or (end is not None and not (math.isfinite(end) and end > start)):
+        raise UserError(f"{option} {text!r}: the range must start at 0 s or later and end after it starts",
+                        loc=Loc(option), allowed=RANGE_HELP)
+    return start, end
+
+
+def parse_channel(text: str):
+    """A channel option: a name, a 1-based index, or several of either separated by commas."""
+    items = [item.strip() for item in text.split(",")]
+    picks = [int(item) if item.isdigit() else item for item in items]
+    return picks[0] if len(picks) == 1 else picks
 
 
 def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
