@@ -256,7 +256,9 @@ def parse_range(text: str, option: str) -> tuple[float, float | None]:
         end = float(parts[1]) if parts[1].strip() else None
     except ValueError:
         raise UserError(f"{option} {text!r}: not a time range", loc=Loc(option), allowed=RANGE_HELP) from None
-    if not (math.isfinite(start) and start >= 0) or (end is not None and not (math.isfinite(end) and end > start)):
+    bad_start = not (math.isfinite(start) and start >= 0)
+    bad_end = end is not None and not (math.isfinite(end) and end > start)
+    if bad_start or bad_end:
         raise UserError(f"{option} {text!r}: the range must start at 0 s or later and end after it starts",
                         loc=Loc(option), allowed=RANGE_HELP)
     return start, end
