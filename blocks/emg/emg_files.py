@@ -395,13 +395,13 @@ def _numeric(cell: str) -> bool:
 
 def _read_edf(edfio, path: Path, bdf: bool, param: str) -> Stream:
     """EDF/BDF: edfio's physical values, in each signal's physical dimension."""
-    kind = "BDF" if bdf else "EDF"
+    kind, a_kind = ("BDF", "a BDF") if bdf else ("EDF", "an EDF")
     with open(path, "rb") as f:
         header = f.read(256)
     expected = b"\xffBIOSEMI" if bdf else b"0       "
     if header[:8] != expected:
-        raise ParamError(param, f"{path}: not a {kind} file (its header does not start as a {kind} "
-                         f"header does)", f"a {kind} file, or the suffix of its real format")
+        raise ParamError(param, f"{path}: not {a_kind} file (its header does not start as {a_kind} "
+                         f"header does)", f"{a_kind} file, or the suffix of its real format")
     if header[192:197] in (b"EDF+D", b"BDF+D"):
         raise ParamError(param, f"{path}: a discontinuous recording ({kind}+D): its data records are "
                          "not contiguous in time", f"a continuous {kind} or {kind}+C file")

@@ -131,7 +131,7 @@ def test_truncated_or_unreadable_edf_is_refused(edf_file, tmp_path):
     (tmp_path / "header.edf").write_bytes(data[:300])
     assert "header.edf: not a readable EDF file" in error_of(tmp_path / "header.edf")
     (tmp_path / "text.edf").write_text("not an EDF file at all")
-    assert "text.edf: not a EDF file" in error_of(tmp_path / "text.edf")
+    assert "text.edf: not an EDF file" in error_of(tmp_path / "text.edf")
 
 
 def xdf_session(tmp_path, **emg):
