@@ -27,6 +27,7 @@ from pipeline.recording import load            # noqa: E402
 from pipeline.recording.writer import Recorder  # noqa: E402
 from pipeline.replay import plan_replay        # noqa: E402
 from pipeline.runtime import Session           # noqa: E402
+from pipeline.runtime.pacing import LiveOptions  # noqa: E402
 
 EMG = ROOT / "graphs" / "emg_intent.yaml"
 
@@ -64,7 +65,7 @@ def paced(graph, seconds, folder):
         session = Session(model)
         listeners = [Recorder(path, model, {}, taps=session.taps)] if path else []
         cpu0 = time.process_time()
-        session.run(samples, listeners=listeners, keep=False, speed=1.0)
+        session.run(samples, listeners=listeners, keep=False, live=LiveOptions(1.0))
         out[label] = time.process_time() - cpu0
     print(f"   {model.name:<16} {seconds:g} s in real time: CPU {out['without']:.2f} s without, "
           f"{out['with']:.2f} s with --record = {100 * out['with'] / seconds:.1f} % of one core "

@@ -165,7 +165,8 @@ def chain_graph(nodes: int) -> dict:
 def _node_proc(graph, name, session, samples, speed, listen, connect, out):
     from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
-    from pipeline.transport.plan import LiveOptions, RunPlan
+    from pipeline.runtime.pacing import LiveOptions
+    from pipeline.transport.plan import RunPlan
     model = load_model(graph)
     plan = RunPlan(model, session, FRAME, samples, [], LiveOptions(speed, deadline=0.05))
     runner = NodeRunner(plan, name, listen=listen, connect=connect, trace=True, managed=True,
@@ -241,7 +242,8 @@ def pct(a, q):
 def _watcher(graph, session, endpoint, out):
     from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
-    from pipeline.transport.plan import LiveOptions, RunPlan
+    from pipeline.runtime.pacing import LiveOptions
+    from pipeline.transport.plan import RunPlan
     plan = RunPlan(load_model(graph), session, FRAME, 3_600_000, [], LiveOptions(1.0, deadline=0.05))
     runner = NodeRunner(plan, "n1", connect=[endpoint], managed=True, log=lambda t: None)
     runner.run()
@@ -251,7 +253,8 @@ def _watcher(graph, session, endpoint, out):
 def _victim(graph, session, endpoint, out):
     from pipeline.validation import load_model
     from pipeline.transport.node_runner import NodeRunner
-    from pipeline.transport.plan import LiveOptions, RunPlan
+    from pipeline.runtime.pacing import LiveOptions
+    from pipeline.transport.plan import RunPlan
     plan = RunPlan(load_model(graph), session, FRAME, 3_600_000, [], LiveOptions(1.0, deadline=0.05))
     runner = NodeRunner(plan, "n0", listen=[endpoint], managed=True, log=lambda t: None)
     real = runner._loop

@@ -119,7 +119,8 @@ def signal_key(session: str, block: str, port: str) -> str:
 def timing_key(session: str, node: str) -> str:
     """The topic of a node's live frame timing: rehabflow/<session>/@timing/<node>. Its frames
     have one row per frame of the run (first = the frame's index): start lateness [s], task
-    execution time [s], overrun (0/1); their rate is frames per second."""
+    execution time [s], overrun (0/1), inputs missing at their deadline; their rate is frames
+    per second."""
     return f"{KEY_PREFIX}/{session}/@timing/{node}"
 
 
@@ -131,8 +132,13 @@ def parse_timing_key(key: str) -> tuple[str, str] | None:
     return parts[1], parts[3]
 
 
+def devices_key(session: str, node: str) -> str:
+    """The topic of a node's devices' state (JSON: the I/O blocks' status() when it changes)."""
+    return f"{KEY_PREFIX}/{session}/@devices/{node}"
+
+
 #: the columns of a timing frame
-TIMING_COLUMNS = ("lateness_s", "tet_s", "overrun")
+TIMING_COLUMNS = ("lateness_s", "tet_s", "overrun", "missed_inputs")
 
 
 def parse_signal_key(key: str) -> tuple[str, str, str] | None:

@@ -25,6 +25,7 @@ from .recording import Recording, load
 from .recording.writer import Recorder
 from .registry import load_library
 from .runtime import Result, Session
+from .runtime.pacing import LiveOptions
 from .validation import Model, validate
 
 
@@ -88,7 +89,8 @@ def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, fra
     recorder = None
     if record_to is not None:
         recorder = Recorder(Path(record_to), model, run_info or {}, taps=taps)
-    result = Session(model, taps=taps, frame=frame).run(plan.samples, speed=speed, changes=rec.changes,
+    live = LiveOptions(speed) if speed is not None else None
+    result = Session(model, taps=taps, frame=frame).run(plan.samples, live=live, changes=rec.changes,
                                                         listeners=[recorder] if recorder else [])
     compared, differing = compare_with_recording(rec, result.signals)
     return ReplayResult(plan, result, compared, differing, recorder.path if recorder else None)

@@ -6,6 +6,7 @@ process) and runs it; the `RunReport` it returns holds the result and what the c
 """
 from __future__ import annotations
 
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +15,8 @@ from .errors import UserError, one_of
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
-from .transport.plan import LiveOptions
+from .signals import terminate_on_sigterm
+from .runtime.pacing import LiveOptions, set_priority
 from .validation import Model, load_model, parse_change
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
@@ -37,6 +39,7 @@ class RunReport:
     recorder: Recorder | None = None
     session: str | None = None        # the zenoh session id (None in-process)
     nodes: int = 1
+    speed_factor: float | None = None  # live: the pacing, × real time (None: as fast as possible)
 
     @property
     def simulated_seconds(self) -> float:
@@ -50,17 +53,34 @@ class RunReport:
 
 def run(graph: str | Path | dict | Model, *, duration: float | None = None, frame: int | None = None,
         set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
-        speed: float | None = None, changes=(), record: str | Path | None = None, record_taps=(),
-        placement: str = "auto", argv=()) -> RunReport:
+        speed: float | None = None, live: bool = False, changes=(), record: str | Path | None = None,
+        record_taps=(), placement: str = "auto", argv=(), listeners=(), warn=None) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
     frame (results never depend on it); taps: the signals to keep ("block.port"; default: all
     when saving); save: an .npz to write them to; speed: pace at this multiple of real time
-    (None: as fast as possible); changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path,
-    or "auto" for recordings/<graph>-<time>.mcap; record_taps: the signals to record (default:
-    all); placement: one of PLACEMENTS; argv: the command line, kept in the recording.
+    (None: as fast as possible); live: a live run, paced by the wall clock (speed 1 unless
+    given), its I/O blocks checked for it, its frames timed (pipeline/runtime/pacing.py);
+    changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path, or "auto" for
+    recordings/<graph>-<time>.mcap; record_taps: the signals to record (default: all);
+    placement: one of PLACEMENTS; argv: the command line, kept in the recording; listeners: more
+    Listeners of the run (a display); warn(text): hears of overruns.
+
+    SIGTERM ends the run like Ctrl-C (I/O blocks safe, then the recording closed with an end
+    record saying so) and raises runtime.ending.Terminated.
     """
+    previous = terminate_on_sigterm()      # from the start: a SIGTERM while compiling ends cleanly too
+    try:
+        return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, changes, record,
+                    record_taps, placement, argv, listeners, warn)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, changes, record, record_taps,
+         placement, argv, listeners, warn) -> RunReport:
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
     if duration is not None and not duration > 0:
@@ -73,6 +93,9 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         raise UserError(f"{_label(graph, model)}: no duration; give --duration SECONDS or 'duration:' "
                         "in the graph")
     samples = int(round(seconds * model.base_rate))
+    if live and speed is None:
+        speed = 1.0
+    options = LiveOptions.from_graph(model.flat.live, speed)
     scheduled = [parse_change(text, model) for text in changes]
     all_signals = model.signals()
     saved = [resolve_signal(model, t, "--tap") for t in taps] if taps else (all_signals if save else [])
@@ -81,18 +104,25 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         recorded = [resolve_signal(model, t, "--record-taps") for t in record_taps] or all_signals
         path = default_path(model.name) if record == "auto" else Path(record)
         run_info = {"set": list(set_args), "profile": profile, "frame": frame, "duration": seconds,
-                    "speed": speed, "changes": list(changes), "argv": list(argv)}
+                    "speed": speed, "live": options.live, "changes": list(changes), "argv": list(argv)}
         recorder = Recorder(path, model, run_info, taps=recorded)
     elif record_taps:
         raise UserError("--record-taps needs --record")
     wanted = set(saved) | set(recorder.taps if recorder else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement)
+    if options.live:
+        set_priority(options.priority)
     if where == "in-process":
-        session = Session(model, taps=kept, frame=frame)
+        try:
+            session = Session(model, taps=kept, frame=frame)
+        except BaseException:         # nothing ran: an empty recording file is no recording
+            if recorder is not None:
+                recorder.discard()
+            raise
         startup = time.perf_counter() - t0
-        result = session.run(samples, speed=speed, changes=scheduled, keep=bool(save or taps),
-                             listeners=[recorder] if recorder else [])
+        result = session.run(samples, changes=scheduled, keep=bool(save or taps), live=options, warn=warn,
+                             listeners=([recorder] if recorder else []) + list(listeners))
         report = RunReport(model, result, session.frame, startup, dict(session.startup), where)
     else:
         if isinstance(graph, (dict, Model)):
@@ -101,11 +131,10 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         result, launcher = run_over_zenoh(
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
-            frame_option=frame, threads=where == "threads",
-            live=LiveOptions.from_graph(model.flat.live, speed))
+            frame_option=frame, threads=where == "threads", live=options)
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
-    report.saved, report.recorder = saved, recorder
+    report.saved, report.recorder, report.speed_factor = saved, recorder, options.speed
     if save:
         report.save_path = Path(save)
         report.save_path.parent.mkdir(parents=True, exist_ok=True)

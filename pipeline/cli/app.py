@@ -10,6 +10,7 @@ import sys
 import click
 
 from ..errors import UserError
+from ..signals import Terminated
 
 
 def main(argv=None) -> int:
@@ -31,11 +32,15 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         return 130
+    except Terminated:
+        click.echo("terminated (SIGTERM)", err=True)
+        return 143
     except BrokenPipeError:
         return 0
     except Exception as exc:
         from ..runtime import RunFailure     # the engine loads only for a command that runs
-        if isinstance(exc, RunFailure):
+        from ..runtime.pacing import Overrun
+        if isinstance(exc, (RunFailure, Overrun)):
             click.echo(f"error: {exc}", err=True)
             return 1
         raise

@@ -22,7 +22,10 @@ from .options import format_values, graph_options, parse_speed
 @graph_options
 @click.option("--save", metavar="FILE.npz", type=click.Path(), help="write the tapped signals as arrays named block.port")
 @click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="signals to keep (default: every block output)")
-@click.option("--speed", metavar="X", help="pace the run at X times real time (default: max, as fast as possible)")
+@click.option("--live", is_flag=True, help="a live run: paced by the wall clock, its frames timed (TET, "
+              "overruns), its I/O blocks driving their devices")
+@click.option("--speed", metavar="X", help="pace the run at X times real time (default: max, as fast as "
+              "possible; with --live: 1)")
 @click.option("--change", "changes", multiple=True, metavar="T:BLOCK.PARAM=VALUE",
               help="change a parameter at time T seconds of the sample clock (repeatable)")
 @click.option("--record", is_flag=False, flag_value="auto", default=None, metavar="[OUT.mcap]",
@@ -32,9 +35,10 @@ from .options import format_values, graph_options, parse_speed
 @click.option("--zenoh", "over_zenoh", is_flag=True, help="one process per node over zenoh, even for one node")
 @click.option("--threads", is_flag=True, help="over zenoh, but every node in a thread of this process")
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
-def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
+def run(graph, duration, frame, set_args, profile, save, taps, live, speed, changes, record, record_taps,
         in_process, over_zenoh, threads, quiet):
     from ..runner import run as run_graph
+    from .live_display import LiveDisplay
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
                                       ("--threads", threads)) if flag]
     if len(chosen) > 1:
@@ -42,9 +46,12 @@ def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, r
     placement = {"--in-process": "in-process", "--zenoh": "processes", "--threads": "threads"}.get(
         chosen[0] if chosen else "", "auto")
     record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
-    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
-                       taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
-                       record_taps=record_set, placement=placement, argv=sys.argv[1:])
+    pace = parse_speed(speed)
+    display = [LiveDisplay(pace or 1.0)] if (live or pace is not None) and not quiet else []
+    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile, taps=taps, save=save,
+                       speed=pace, live=live, changes=changes, record=record, record_taps=record_set,
+                       placement=placement, argv=sys.argv[1:], listeners=display,
+                       warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True))
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)
@@ -64,6 +71,10 @@ def run_summary(report, show_taps: bool) -> list[str]:
                      f"gaps {result.gaps}, late frames {result.late}, rejected messages {result.rejected}")
     if result.stopped_early:
         lines.append(f"stopped by the graph at sample {result.samples}")
+    if result.timing:
+        from .live_display import deadline_lines
+        frame_seconds = report.frame / model.base_rate / (report.speed_factor or 1.0)
+        lines += deadline_lines(result.timing, frame_seconds)
     if show_taps:
         for name, data in result.signals.items():
             if data.size and tuple(name.rsplit(".", 1)) in report.saved:

@@ -1,6 +1,8 @@
-"""`live:`: how a run paced by the wall clock treats an input that is late (see
-pipeline/transport): `deadline_ms` it waits for it, then feeds `missing` (hold or zeros), and
-tries to reconnect to a lost peer every `reconnect_s`."""
+"""`live:`: how a run paced by the wall clock behaves (pipeline/runtime/pacing.py,
+pipeline/transport): `overrun` says what a frame that ends after its deadline does (count,
+warn, stop), `priority` whether the process asks for real-time scheduling; an input from
+another node that is late is waited for `deadline_ms`, then replaced as `missing` says (hold or
+zeros); a lost peer may come back within `reconnect_s`."""
 from __future__ import annotations
 
 import math
@@ -12,6 +14,12 @@ from .yamlsource import Document
 
 #: (key, lowest value, whether the lowest is allowed, unit) of the numbers of live:
 NUMBERS = (("deadline_ms", 0, False, "ms"), ("reconnect_s", 0, True, "s"))
+#: (key, its choices, what they mean) of the words of live:
+CHOICES = (("missing", ("hold", "zeros"), "hold repeats an input's last sample, zeros feeds zeros"),
+           ("overrun", ("count", "warn", "stop"),
+            "what a frame that ends after its deadline does: counted, counted and reported, or "
+            "the end of the run (sinks safe)"),
+           ("priority", ("normal", "realtime"), "realtime asks for SCHED_FIFO (a real-time target)"))
 
 
 def read_live(errors: Diagnostics, doc: Document, data: dict) -> dict | None:
@@ -35,14 +43,15 @@ def read_live(errors: Diagnostics, doc: Document, data: dict) -> dict | None:
                        doc.loc(("live", key)), allowed=f"a number {at_least} {low} [{unit}]")
             continue
         out[key] = float(value)
-    missing = spec.get("missing")
-    if missing is None:
-        return out
-    if missing not in ("hold", "zeros"):
-        errors.add(f"live.missing must be hold or zeros, got {missing!r}", doc.loc(("live", "missing")),
-                   allowed="hold, zeros", hint="hold repeats an input's last sample, zeros feeds zeros")
-    else:
-        out["missing"] = missing
+    for key, choices, hint in CHOICES:
+        value = spec.get(key)
+        if value is None:
+            continue
+        if value not in choices:
+            errors.add(f"live.{key} must be {' or '.join(choices)}, got {value!r}", doc.loc(("live", key)),
+                       allowed=", ".join(choices), hint=hint)
+        else:
+            out[key] = value
     return out
 
 

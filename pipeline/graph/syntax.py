@@ -5,7 +5,7 @@ import re
 TOP_KEYS = ("graph", "rate", "frame", "duration", "profile", "doc", "blocks", "wires", "nodes",
             "params", "inputs", "outputs", "live")
 #: live: how a run paced by the wall clock treats an input that is late (pipeline/transport)
-LIVE_KEYS = ("deadline_ms", "missing", "reconnect_s")
+LIVE_KEYS = ("deadline_ms", "missing", "reconnect_s", "overrun", "priority")
 #: a block, node, port or parameter name
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 #: a block type ending so names a graph file: the block is an instance of that subsystem

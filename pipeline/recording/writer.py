@@ -21,7 +21,7 @@ from mcap.writer import CompressionType, Writer
 
 from ..changes import ParamChange
 from ..errors import Loc, UserError
-from ..frames import TIMING_COLUMNS, encode, signal_key, timing_key
+from ..frames import TIMING_COLUMNS, devices_key, encode, signal_key, timing_key
 from ..runtime import Listener
 from ..runtime.ending import Ending
 from ..validation import plain_value, resolved_graph
@@ -75,6 +75,8 @@ class Recorder(Listener):
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=codec)
         self._channels: dict = {}
         self._timing_channels: dict = {}     # node -> channel of its frame timing
+        self._device_channels: dict = {}     # node -> channel of its devices' state
+        self._devices: dict = {}             # node -> the state last written
         self._pending: dict = {}
         self._seq: dict = {}
         self._last_flush = time.monotonic()
@@ -195,12 +197,17 @@ class Recorder(Listener):
     def param_change(self, change: ParamChange) -> None:
         self._send(("param", change))
 
-    def timing(self, node: str, first_frame: int, rows) -> None:
-        self._send(("timing", node, first_frame, np.array(rows, dtype=np.float64)))
+    def timing(self, node: str, first_frame: int, rows, devices: dict) -> None:
+        self._send(("timing", node, first_frame, np.array(rows, dtype=np.float64), dict(devices)))
+
+    def discard(self) -> None:
+        """The run never started: close the file and remove it (it holds nothing)."""
+        self._file.close()
+        self.path.unlink(missing_ok=True)
 
     def end(self, result) -> None:
         if not self._started:
-            self._file.close()
+            self.discard()
             return
         self._queue.put(("end", result))
         self._thread.join()
@@ -215,8 +222,9 @@ class Recorder(Listener):
         self._writer.add_message(self._params_channel, log_time=time.time_ns(), publish_time=t,
                                  data=json.dumps(body).encode(), sequence=0)
 
-    def _add_timing(self, node: str, first_frame: int, rows: np.ndarray) -> None:
-        """A node's frame timing, on its own channel (registered when its first rows come)."""
+    def _add_timing(self, node: str, first_frame: int, rows: np.ndarray, devices: dict) -> None:
+        """A node's frame timing, on its own channel (registered when its first rows come), and
+        its devices' state when it changed (JSON, on another)."""
         channel = self._timing_channels.get(node)
         frames_per_second = self.model.base_rate / self.frame_samples
         if channel is None:
@@ -227,9 +235,18 @@ class Recorder(Listener):
                           "rate": repr(frames_per_second), "dtype": "float64"})
             self._timing_channels[node] = channel
         message = encode(first_frame, first_frame, frames_per_second, rows)
-        self._writer.add_message(channel, log_time=time.time_ns(),
-                                 publish_time=int(round(first_frame / frames_per_second * 1e9)),
+        publish = int(round(first_frame / frames_per_second * 1e9))
+        self._writer.add_message(channel, log_time=time.time_ns(), publish_time=publish,
                                  data=message, sequence=first_frame & 0xFFFFFFFF)
+        if devices and devices != self._devices.get(node):
+            self._devices[node] = devices
+            if node not in self._device_channels:
+                self._device_channels[node] = self._writer.register_channel(
+                    topic=devices_key(self.session_id, node), message_encoding="json",
+                    schema_id=0, metadata={"node": node})
+            body = {"frame": first_frame + len(rows), "devices": devices}
+            self._writer.add_message(self._device_channels[node], log_time=time.time_ns(), publish_time=publish,
+                                     data=json.dumps(body, default=str).encode(), sequence=0)
 
     def _finish(self, result) -> None:
         self._write_pending(force=True)

@@ -8,10 +8,9 @@ first puts its I/O blocks in their safe state, then ends its listeners with what
 """
 from __future__ import annotations
 
-import signal
-import threading
 from dataclasses import dataclass
 
+from ..signals import Terminated
 from .pacing import Overrun
 
 OUTCOMES = ("complete", "stopped", "interrupted", "terminated", "overrun", "failed")
@@ -25,10 +24,6 @@ class Ending:
     message: str = ""
 
 
-class Terminated(BaseException):
-    """SIGTERM arrived (raised in the main thread like KeyboardInterrupt is for SIGINT)."""
-
-
 def ending_of(exc: BaseException) -> Ending:
     """The Ending of a run that an exception ended."""
     if isinstance(exc, KeyboardInterrupt):
@@ -38,14 +33,3 @@ def ending_of(exc: BaseException) -> Ending:
     if isinstance(exc, Overrun):
         return Ending("overrun", str(exc))
     return Ending("failed", f"{type(exc).__name__}: {exc}")
-
-
-def terminate_on_sigterm():
-    """From now on SIGTERM raises Terminated in the main thread (returns the handler it replaced,
-    or None outside the main thread, where Python cannot set one)."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def handler(signum, frame):
-        raise Terminated()
-    return signal.signal(signal.SIGTERM, handler)

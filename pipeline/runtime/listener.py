@@ -32,9 +32,11 @@ class Listener:
         """Called once at the end, however the run ended (result.ending says how; its signals
         and samples hold what was computed until then)."""
 
-    def timing(self, node: str, first_frame: int, rows: np.ndarray) -> None:
-        """A live run's frame timing of one node: rows (frames × 3) of start lateness [s], task
-        execution time [s] and overrun (0/1), for frames first_frame, first_frame + 1, …"""
+    def timing(self, node: str, first_frame: int, rows: np.ndarray, devices: dict) -> None:
+        """A live run's frame timing of one node: rows (frames × 4, pipeline.frames.TIMING_COLUMNS:
+        start lateness [s], task execution time [s], overrun 0/1, inputs missed) for frames
+        first_frame, first_frame + 1, …; and the state of its I/O blocks at the end of them
+        (block -> its status() dict)."""
 
 
 @dataclass

@@ -53,11 +53,17 @@ class Overrun(Exception):
 @dataclass
 class FrameTiming:
     """One frame's timing, seconds: how late it started, how long its work took, whether it
-    ended after its deadline."""
+    ended after its deadline, and how many of its inputs from other nodes were missing at their
+    deadline (replaced by the missing-input policy)."""
 
     lateness: float
     tet: float
     overran: bool
+    missed: int = 0
+
+    def row(self) -> tuple:
+        """Its row in a timing frame (pipeline.frames.TIMING_COLUMNS)."""
+        return (self.lateness, self.tet, float(self.overran), float(self.missed))
 
 
 class TimingStats:
@@ -69,7 +75,7 @@ class TimingStats:
         self.tet = np.zeros(self.size)
         self.count = 0
         self.overruns = 0
-        self.misses = 0              # inputs missing at their deadline (a node's transport counts them)
+        self.misses = 0              # inputs from other nodes missing at their deadline
         self.lateness_max = 0.0
         self.tet_max = 0.0
 
@@ -78,8 +84,14 @@ class TimingStats:
         self.lateness[i], self.tet[i] = timing.lateness, timing.tet
         self.count += 1
         self.overruns += timing.overran
+        self.misses += timing.missed
         self.lateness_max = max(self.lateness_max, timing.lateness)
         self.tet_max = max(self.tet_max, timing.tet)
+
+    def add_rows(self, rows) -> None:
+        """Frames timed elsewhere (a node's timing frame: pipeline.frames.TIMING_COLUMNS)."""
+        for lateness, tet, overran, missed in rows:
+            self.add(FrameTiming(float(lateness), float(tet), bool(overran), int(missed)))
 
     def summary(self) -> dict:
         """Median, p99 and max (µs) over the recent frames, the maxima and counts of the run."""
@@ -94,17 +106,43 @@ class TimingStats:
                               "run_max": round(self.lateness_max * 1e6, 1)}}
 
 
-@dataclass
-class LivePacing:
-    """How a live run is paced: the overrun policy, the start instant t0 (monotonic seconds;
-    None: when the run starts), where warnings go."""
+@dataclass(frozen=True)
+class LiveOptions:
+    """How a live run (paced by the wall clock) behaves; every member of a session agrees on it.
 
+    speed: pacing, × real time (None: a simulation, as fast as possible, never skips a frame);
+    overrun: what a frame that ends after its deadline does (OVERRUN_POLICIES); priority:
+    PRIORITIES. Between nodes (pipeline/transport): deadline is how long after a window is due
+    a node waits for a missing input (None: one frame's duration, at least 2 ms); missing: "hold"
+    repeats the input's last received sample, "zeros" feeds zeros; reconnect: seconds a live
+    session keeps running without a lost node (its inputs replaced by the policy) before it
+    stops; 0 stops at once.
+    """
+
+    speed: float | None = None
+    deadline: float | None = None
+    missing: str = "hold"
+    reconnect: float = 0.0
     overrun: str = "warn"
-    t0: float | None = None
-    warn: object = None
+    priority: str = "normal"
 
-    def start_at(self) -> float:
-        return time.monotonic() if self.t0 is None else self.t0
+    @property
+    def live(self) -> bool:
+        return self.speed is not None
+
+    def deadline_for(self, frame_seconds: float) -> float:
+        if self.deadline is not None:
+            return self.deadline
+        return max(frame_seconds, 0.002)
+
+    @classmethod
+    def from_graph(cls, spec: dict | None, speed: float | None) -> "LiveOptions":
+        """From a graph's `live:` mapping (checked when the graph was read: pipeline/graph/live.py)."""
+        spec = dict(spec or {})
+        deadline = spec.get("deadline_ms")
+        return cls(speed, None if deadline is None else deadline / 1000.0, spec.get("missing", "hold"),
+                   float(spec.get("reconnect_s", 0.0)), spec.get("overrun", "warn"),
+                   spec.get("priority", "normal"))
 
 
 class Pacer:
@@ -136,13 +174,13 @@ class Pacer:
         self._started = now
         return now - due
 
-    def done(self, next_end_sample: int, lateness: float) -> FrameTiming:
+    def done(self, next_end_sample: int, lateness: float, missed: int = 0) -> FrameTiming:
         """The frame's work ended now: its timing, counted, and the overrun policy applied
         (raises Overrun under `stop`). next_end_sample: where the next frame ends (its release
-        is this frame's deadline)."""
+        is this frame's deadline); missed: its inputs replaced for being late."""
         end = time.monotonic()
         deadline = self.t0 + next_end_sample * self.seconds_per_sample
-        timing = FrameTiming(lateness, end - self._started, end > deadline)
+        timing = FrameTiming(lateness, end - self._started, end > deadline, missed)
         self.stats.add(timing)
         self.frame += 1
         if timing.overran:

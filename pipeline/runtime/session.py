@@ -15,7 +15,7 @@ from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
 from .listener import Result, _Collector
 from .node import Node, RunFailure
-from .pacing import LivePacing, Pacer
+from .pacing import LiveOptions, Pacer
 from .schedule import Schedule, ticks
 
 
@@ -79,14 +79,15 @@ class Session:
         for node in self.nodes.values():
             node.reset()
 
-    def run(self, samples: int, listeners=(), keep: bool = True, speed: float | None = None,
-            changes=(), live: LivePacing | None = None) -> Result:
+    def run(self, samples: int, listeners=(), keep: bool = True, changes=(),
+            live: LiveOptions | None = None, start_at: float | None = None, warn=None) -> Result:
         """Run base-rate samples 0 … samples-1.
 
         listeners see every tapped frame; keep=True also collects them into Result.signals.
-        speed paces the run at that multiple of real time (None: as fast as possible); live
-        says how (overrun policy, start instant; default: warn, now).
         changes: ParamChange values applied exactly at their sample (frames are split there).
+        live: a live run, paced at live.speed × real time by the monotonic clock from start_at
+        (monotonic seconds; None: when everything is open), with its overrun policy; warn(text)
+        hears of overruns (None: a simulation, as fast as possible).
         However the run ends, the I/O blocks go to their safe state and close first, then every
         listener ends with the result so far and its Ending (the exception is raised again).
         """
@@ -97,9 +98,9 @@ class Session:
         listeners = list(listeners) + ([collector] if collector else [])
         progress = _Progress()
         pacer = None
-        if speed is not None:
-            live = live or LivePacing()
-            pacer = Pacer(self.model.base_rate, speed, self.frame, live.overrun, live.warn)
+        if live is not None and live.live:
+            pacer = Pacer(self.model.base_rate, live.speed, self.frame, live.overrun, warn)
+        delivery = _Delivery(self, listeners, pacer is not None)
         for listener in listeners:
             listener.begin(self)
         ending = Ending("failed", "the run did not start")
@@ -109,15 +110,16 @@ class Session:
                     node.live_check()
                 node.open()
             if pacer is not None:
-                pacer.t0 = live.start_at()      # everything is open: the clock starts now
-            self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress)
+                pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts
+            self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress, delivery)
             ending = Ending("stopped" if progress.stopped else "complete")
         except BaseException as exc:
             ending = ending_of(exc)
             raise
         finally:
             for node in self.nodes.values():
-                node.close()
+                node.close()                   # the devices safe first, then the listeners
+            delivery.deliver(progress.reached)  # what ran before an interruption is kept
             result = self._result(collector, progress, ending, pacer)
             for listener in listeners:
                 listener.end(result)
@@ -126,30 +128,24 @@ class Session:
     def check_change(self, change: ParamChange) -> None:
         self.node_of(change.block).check_param(change.block, change.param, change.value)
 
-    def _loop(self, samples, listeners, pacer, changes, progress) -> None:
+    def _loop(self, samples, listeners, pacer, changes, progress, delivery) -> None:
         progress.start = time.perf_counter()
         pending = list(changes)
-        taps = [(sig,) + self._producer[sig] for sig in self.taps]
-        per_frame = [(sig, node, port) for sig, node, port in taps if not port.batched]
-        held = {sig: [] for sig, _, _ in per_frame}
         stoppable = [node for node in self.nodes.values() if node.plan.uses_stop]
         steps = [(node, node.stepper()) for node in self.nodes.values()]
-        timing = _TimingBatch(listeners) if pacer is not None else None
         for node in self.nodes.values():
             if node.plan.ahead:
                 node.step(0, 0)      # the first frame of each delay sent ahead: its initial state
         windows = Schedule(samples, self.frame, changes)
+        hold = delivery.hold if delivery.per_frame else None      # (no call per frame for nothing)
         for w, (k0, n) in enumerate(windows):
             while pending and pending[0].sample <= k0:
                 change = pending.pop(0)
                 self.node_of(change.block).set_param(change.block, change.param, change.value)
                 for listener in listeners:
                     listener.param_change(change)
-            if k0 + n - progress.batch_start > self.batch_samples and k0 > progress.batch_start:
-                self._deliver(progress.batch_start, k0, taps, held, listeners)
-                if timing is not None:
-                    timing.flush()
-                progress.batch_start = k0
+            if k0 + n - delivery.batch_start > self.batch_samples and k0 > delivery.batch_start:
+                delivery.deliver(k0)
             lateness = pacer.release(k0 + n) if pacer is not None else 0.0
             done = n
             for node in self.nodes.values():     # frames sent ahead, before anyone overwrites them
@@ -170,35 +166,15 @@ class Session:
                     raise
                 except Exception as exc:     # a block raised inside the kernel
                     raise node.failure(exc) from exc
-            for sig, node, port in per_frame:
-                held[sig].append(node.output_frame(port)[: ticks(k0, done, port.ratio)].copy())
+            if hold is not None:
+                hold(k0, done)
             progress.reached = k0 + done
             if any(node.stop_requested for node in stoppable):
                 progress.stopped = True
                 break
             if pacer is not None:
                 following = windows[w + 1] if w + 1 < len(windows) else (k0 + n, self.frame)
-                timing.add(w, pacer.done(sum(following), lateness))
-        self._deliver(progress.batch_start, progress.reached, taps, held, listeners)
-        if timing is not None:
-            timing.flush()
-        progress.batch_start = progress.reached
-
-    def _deliver(self, first: int, end: int, taps, held, listeners) -> None:
-        """Hand the samples of base samples first … end-1 to the listeners."""
-        if end <= first:
-            return
-        frames = {}
-        for sig, node, port in taps:
-            if port.batched:
-                rows = node.drain(port)[: ticks(first, end - first, port.ratio)]
-            else:
-                parts = held[sig]
-                rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
-                parts.clear()
-            frames[sig] = (-(-first // port.ratio), rows)
-        for listener in listeners:
-            listener.frame(first, end - first, frames)
+                delivery.timing.add(w, pacer.done(sum(following), lateness))
 
     def _result(self, collector, progress, ending, pacer) -> Result:
         signals, rates = {}, {}
@@ -221,34 +197,71 @@ class Session:
 @dataclass
 class _Progress:
     """How far a run got (kept outside the loop, so a run that ends by an exception still
-    knows): base samples run, the first sample of the batch not yet delivered, whether a block
-    stopped it, when its loop started."""
+    knows): base samples run, whether a block stopped it, when its loop started."""
 
     reached: int = 0
-    batch_start: int = 0
     stopped: bool = False
     start: float = 0.0
 
 
-class _TimingBatch:
-    """A live run's frame timing, handed to the listeners with each batch of signals."""
+class _Delivery:
+    """What the listeners get, batch by batch: the tapped signals' samples (per-frame copies of
+    those the kernel does not batch itself) and a live run's frame timing."""
 
-    def __init__(self, listeners):
+    def __init__(self, session: "Session", listeners, live: bool):
         self.listeners = listeners
+        self.taps = [(sig,) + session._producer[sig] for sig in session.taps]
+        self.per_frame = [(sig, node, port) for sig, node, port in self.taps if not port.batched]
+        self.held = {sig: [] for sig, _, _ in self.per_frame}
+        self.timing = _TimingBatch(listeners, list(session.nodes.values())) if live else None
+        self.batch_start = 0          # the first base sample not yet delivered
+
+    def hold(self, k0: int, done: int) -> None:
+        """Keep this frame's rows of the per-frame taps (the next frame overwrites them)."""
+        for sig, node, port in self.per_frame:
+            self.held[sig].append(node.output_frame(port)[: ticks(k0, done, port.ratio)].copy())
+
+    def deliver(self, end: int) -> None:
+        """Hand base samples batch_start … end-1 (and the frames timed meanwhile) to the listeners."""
+        first = self.batch_start
+        if end > first:
+            frames = {}
+            for sig, node, port in self.taps:
+                if port.batched:
+                    rows = node.drain(port)[: ticks(first, end - first, port.ratio)]
+                else:
+                    parts = self.held[sig]
+                    rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
+                    parts.clear()
+                frames[sig] = (-(-first // port.ratio), rows)
+            for listener in self.listeners:
+                listener.frame(first, end - first, frames)
+            self.batch_start = end
+        if self.timing is not None:
+            self.timing.flush()
+
+
+class _TimingBatch:
+    """A live run's frame timing and its devices' state, handed to the listeners with each
+    batch of signals."""
+
+    def __init__(self, listeners, nodes):
+        self.listeners, self.nodes = listeners, nodes
         self.rows: list = []
         self.first = 0
 
     def add(self, window: int, timing) -> None:
         if not self.rows:
             self.first = window
-        self.rows.append((timing.lateness, timing.tet, float(timing.overran)))
+        self.rows.append(timing.row())
 
     def flush(self) -> None:
         if not self.rows:
             return
         rows = np.asarray(self.rows, dtype=np.float64)
+        devices = {name: state for node in self.nodes for name, state in node.io_status().items()}
         for listener in self.listeners:
-            listener.timing("session", self.first, rows)
+            listener.timing("session", self.first, rows, devices)
         self.rows = []
 
 

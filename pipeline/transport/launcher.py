@@ -23,6 +23,7 @@ launcher if they outlive a stop by a few seconds.
 """
 from __future__ import annotations
 
+import dataclasses
 import ctypes
 import os
 import re
@@ -41,7 +42,8 @@ from .control import Stop
 from .membership import MemberState
 from .node_runner import NodeRunner, build_node
 from .participant import install_signal_handlers
-from .plan import LiveOptions, RunPlan
+from ..runtime.pacing import LiveOptions
+from .plan import RunPlan
 
 STOP_GRACE = 5.0        # s after a stop before the launcher terminates a node, then kills it
 POLL_CHILDREN = 0.05    # s: how often the launcher looks at its nodes' processes
@@ -67,7 +69,7 @@ class Launcher:
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
-        live = LiveOptions(speed, live.deadline, live.missing, live.reconnect)
+        live = dataclasses.replace(live, speed=speed)
         self.session_id = session or new_session_id(model.name)
         self.plan = RunPlan(model, self.session_id, int(frame_option or model.frame), samples,
                             list(changes), live)

@@ -12,60 +12,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass, field
 
-from ..errors import Loc, UserError
 from ..validation import Model, ahead_signals, resolved_graph
 from ..runtime import Schedule, ticks
+from ..runtime.pacing import LiveOptions
 
 CREDIT_WINDOWS = 64     # a producer runs at most this many windows ahead of its consumers
-MISSING_POLICIES = ("hold", "zeros")
-
-
-@dataclass(frozen=True)
-class LiveOptions:
-    """How a live run (paced by the wall clock) treats an input that is not there in time.
-
-    speed: pacing, × real time (None: simulation, as fast as possible, never skips a frame);
-    deadline: seconds after a window is due that a node waits for a missing input (None: one
-    frame's duration, at least 2 ms); missing: "hold" repeats the input's last received sample,
-    "zeros" feeds zeros; reconnect: seconds a live session keeps running without a lost node
-    (its inputs replaced by the policy) before it stops; 0 stops at once.
-    """
-
-    speed: float | None = None
-    deadline: float | None = None
-    missing: str = "hold"
-    reconnect: float = 0.0
-
-    @property
-    def live(self) -> bool:
-        return self.speed is not None
-
-    def deadline_for(self, frame_seconds: float) -> float:
-        if self.deadline is not None:
-            return self.deadline
-        return max(frame_seconds, 0.002)
-
-    @classmethod
-    def from_graph(cls, spec: dict | None, speed: float | None) -> "LiveOptions":
-        """From a graph's `live:` mapping (deadline_ms, missing, reconnect_s), validated."""
-        spec = dict(spec or {})
-        deadline = spec.get("deadline_ms")
-        missing = spec.get("missing", "hold")
-        reconnect = spec.get("reconnect_s", 0.0)
-        if deadline is not None and (isinstance(deadline, bool) or not isinstance(deadline, (int, float))
-                                     or not 0 < deadline < math.inf):
-            raise UserError(f"live: deadline_ms must be a positive number of milliseconds, got {deadline!r}",
-                            loc=Loc("live"), allowed="a number > 0 [ms]")
-        if missing not in MISSING_POLICIES:
-            raise UserError(f"live: missing must be hold or zeros, got {missing!r}", loc=Loc("live"),
-                            allowed=", ".join(MISSING_POLICIES))
-        if isinstance(reconnect, bool) or not isinstance(reconnect, (int, float)) or not 0 <= reconnect < math.inf:
-            raise UserError(f"live: reconnect_s must be a number of seconds ≥ 0, got {reconnect!r}",
-                            loc=Loc("live"), allowed="a number ≥ 0 [s]")
-        return cls(speed, None if deadline is None else deadline / 1000.0, missing, float(reconnect))
 
 
 @dataclass
@@ -127,7 +80,8 @@ class RunPlan:
             "frame": self.frame, "samples": self.samples,
             "changes": [[change.sample, change.block, change.param, repr(change.value)]
                         for change in self.changes],
-            "live": [self.live.speed, self.live.deadline, self.live.missing, self.live.reconnect],
+            "live": [self.live.speed, self.live.deadline, self.live.missing, self.live.reconnect,
+                     self.live.overrun, self.live.priority],
         }
         text = json.dumps(body, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:12]

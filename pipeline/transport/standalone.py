@@ -21,7 +21,8 @@ from .keys import SESSION_ID
 from .node_runner import NodeRunner
 from .control import Stop
 from .participant import install_signal_handlers
-from .plan import LiveOptions, RunPlan
+from ..runtime.pacing import LiveOptions
+from .plan import RunPlan
 
 
 @dataclass

@@ -68,7 +68,8 @@ def test_the_live_policy_is_checked(live, message):
 
 
 def test_the_live_policy_reaches_the_run_plan():
-    from pipeline.transport.plan import LiveOptions, RunPlan
+    from pipeline.runtime.pacing import LiveOptions
+    from pipeline.transport.plan import RunPlan
     g = loop({"type": "delay", "length": 10})
     g["live"] = {"deadline_ms": 25, "missing": "zeros", "reconnect_s": 4}
     model = load_model(g)
