@@ -131,7 +131,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
         result, launcher = run_over_zenoh(
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
-            frame_option=frame, threads=where == "threads", live=options)
+            frame_option=frame, threads=where == "threads", live=options, listeners=list(listeners))
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
     report.saved, report.recorder, report.speed_factor = saved, recorder, options.speed

@@ -161,18 +161,25 @@ class Pacer:
         self.frame = 0
         self._started = 0.0
 
+    def due(self, end_sample: int) -> float:
+        """The release instant (monotonic) of the frame ending at `end_sample`."""
+        return self.t0 + end_sample * self.seconds_per_sample
+
     def release(self, end_sample: int) -> float:
         """Wait until the frame ending at `end_sample` is released; returns its lateness (s)."""
-        due = self.t0 + end_sample * self.seconds_per_sample
+        due = self.due(end_sample)
         now = time.monotonic()
         if due - now > self.spin:
             time.sleep(due - now - self.spin)
-        while True:
-            now = time.monotonic()
-            if now >= due:
-                break
-        self._started = now
-        return now - due
+        while time.monotonic() < due:
+            pass
+        return self.begin(end_sample)
+
+    def begin(self, end_sample: int) -> float:
+        """The frame's work begins now (a node paced by its inputs' arrival does not wait for the
+        release): returns its lateness (s)."""
+        self._started = time.monotonic()
+        return self._started - self.due(end_sample)
 
     def done(self, next_end_sample: int, lateness: float, missed: int = 0) -> FrameTiming:
         """The frame's work ended now: its timing, counted, and the overrun policy applied

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 
+from .control import START_MARGIN, start_instant
 from .membership import LOST_GRACE, MemberState
 
 LINGER = 10.0            # s: how long a finished member waits for the others to finish
@@ -52,8 +53,11 @@ class Barrier:
     def _wait_for_go(self) -> None:
         control = self._control
         if self.kind == "node" and self.name == self.plan.leader():
-            self._connection.publish_control("start")
-            control.go_at = time.monotonic()
+            # one start instant for every node, a little ahead: each converts it to its own
+            # monotonic clock, and every frame's release follows from it (no free-running loops)
+            at = time.time() + START_MARGIN
+            self._connection.publish_control("start", at=at)
+            control.go_at = start_instant(at)
         while control.go_at is None:
             self._loop.wait_until(lambda: control.go_at is not None or control.stop_now is not None,
                                   time.monotonic() + 1.0)

@@ -10,12 +10,13 @@ sample.
 """
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
 
 from ..compiler import Port
-from ..frames import FLAG_LAST, encode, signal_key
+from ..frames import FLAG_LAST, FrameError, decode, devices_key, encode, signal_key, timing_key
 from ..runtime import ticks
 from . import keys
 from .checks import checked_frame
@@ -36,10 +37,13 @@ class Collector(Participant):
     kind = "observer"
     paces = False         # it only collects: no need for the live go
 
-    def __init__(self, plan: RunPlan, taps, recorder=None, **options):
+    def __init__(self, plan: RunPlan, taps, recorder=None, listeners=(), **options):
         super().__init__(plan, OBSERVER, **options)
         self.taps = list(taps)
         self.recorder = recorder
+        #: who hears of a live run's frame timing and devices (the recorder, a display)
+        self.timing_listeners = ([recorder] if recorder is not None else []) + list(listeners)
+        self.devices: dict = {}           # node -> its devices' state last heard
         self.frames = {sig: [] for sig in self.taps}           # seq order
         self.inputs: list[InputPort] = []
         self.gaps = 0
@@ -60,6 +64,10 @@ class Collector(Participant):
                                          np.dtype(dtype), keys.attachment(session_id, producer)))
             self.connection.subscribe(signal_key(session_id, *sig),
                                       lambda sample, index=index: self.loop.inbox.put(_frame_message(index, sample)))
+        if self.plan.live.live and self.timing_listeners:
+            for tag, key in ((Tag.TIMING, timing_key(session_id, "*")), (Tag.DEVICES, devices_key(session_id, "*"))):
+                self.connection.subscribe(key, lambda sample, tag=tag: self.loop.inbox.put(
+                    (tag, str(sample.key_expr), sample.payload.to_bytes())))
 
     def nodes(self):
         return [member for (kind, _), member in self.membership.members.items() if kind == "node"]
@@ -68,8 +76,31 @@ class Collector(Participant):
     def handle(self, message) -> None:
         if message[0] is Tag.FRAME:
             self._on_frame(message[1], message[2], message[3])
+        elif message[0] is Tag.TIMING:
+            self._on_timing(message[1], message[2])
+        elif message[0] is Tag.DEVICES:
+            self._on_devices(message[1], message[2])
         else:
             super().handle(message)
+
+    def _on_timing(self, key: str, payload: bytes) -> None:
+        node = key.rsplit("/", 1)[-1]
+        if ("node", node) not in self.membership.members:
+            self.rejections.reject(f"frame timing on {key} from a node that is not in this graph")
+            return
+        try:
+            frame = decode(payload)
+        except FrameError as exc:
+            self.rejections.reject(f"malformed frame timing on {key}: {exc}")
+            return
+        for listener in self.timing_listeners:
+            listener.timing(node, frame.first, frame.data, self.devices.get(node, {}))
+
+    def _on_devices(self, key: str, payload: bytes) -> None:
+        try:
+            self.devices[key.rsplit("/", 1)[-1]] = json.loads(payload)
+        except ValueError:
+            self.rejections.reject(f"devices' state on {key} is not JSON: {payload[:60]!r}")
 
     def _on_frame(self, index, payload, attachment) -> None:
         inp = self.inputs[index]

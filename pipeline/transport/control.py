@@ -117,7 +117,7 @@ class Control:
             return
         if what == "start":
             if self.go_at is None:
-                self.go_at = time.monotonic()
+                self.go_at = start_instant(body.get("at"))
             return
         if what == "stop":
             self._on_stop(body)
@@ -135,9 +135,13 @@ class Control:
             return
         if self.stop_now is None:
             reason = body.get("reason", "stop")
-            status = 0 if reason == "interrupted" else 2
             message = body.get("message") or f"stopped by {body.get('by', '?')}"
-            self.stop_now = Stop("interrupted" if reason == "interrupted" else "stopped", status, message)
+            if reason in ("interrupted", "terminated"):      # Ctrl-C or SIGTERM somewhere: a clean stop
+                self.stop_now = Stop(reason, 0, message)
+            elif reason == "overrun":                        # a node's overrun policy ended it
+                self.stop_now = Stop("overrun", 2, message)
+            else:
+                self.stop_now = Stop("stopped", 2, message)
             self._journal.note(f"the session stops now: {message}", loud=False)
 
     def _learn_stop(self, sample) -> bool:
@@ -156,6 +160,18 @@ class Control:
                                     "reason": reason, "message": message}).encode())
 
     def interrupt(self, why: str = "interrupted") -> None:
-        """Ctrl-C / SIGTERM here: stop the whole session cleanly."""
+        """Ctrl-C ("interrupted") or SIGTERM ("terminated") here: stop the whole session cleanly."""
         if self.stop_now is None:
-            self.stop_session(None, "interrupted", f"{why} ({self.kind} '{self.name}')")
+            self.stop_session(None, why, f"{why} ({self.kind} '{self.name}')")
+
+
+START_MARGIN = 0.2    # s: the leader's go names an instant this far ahead (the message must reach all)
+
+
+def start_instant(at_wall) -> float:
+    """A session's start instant on this host's monotonic clock, from the wall-clock instant the
+    leader chose (`time.time()` seconds; every host of a session keeps its wall clock in step,
+    as NTP or PTP does). Missing: now."""
+    if isinstance(at_wall, bool) or not isinstance(at_wall, (int, float)):
+        return time.monotonic()
+    return time.monotonic() + (float(at_wall) - time.time())

@@ -32,6 +32,8 @@ class Tag(Enum):
     CONTROL = auto()       # (CONTROL, key, payload): stop or start
     ALIVE = auto()         # (ALIVE, token key, sample kind text): a liveliness token came or went
     INTERRUPT = auto()     # (INTERRUPT, why): SIGINT or SIGTERM in this process
+    TIMING = auto()        # (TIMING, key, payload): a live node's frame timing (a frame)
+    DEVICES = auto()       # (DEVICES, key, payload): a live node's devices' state (JSON)
 
 
 @dataclass

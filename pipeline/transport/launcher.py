@@ -23,8 +23,8 @@ launcher if they outlive a stop by a few seconds.
 """
 from __future__ import annotations
 
-import dataclasses
 import ctypes
+import dataclasses
 import os
 import re
 import secrets
@@ -35,6 +35,9 @@ import threading
 import time
 
 from ..runtime import Result, RunFailure
+from ..runtime.ending import Ending, ending_of
+from ..runtime.pacing import LiveOptions
+from ..signals import Terminated
 from . import sessions
 from .collector import OBSERVER, Collector
 from .config import free_port
@@ -42,7 +45,6 @@ from .control import Stop
 from .membership import MemberState
 from .node_runner import NodeRunner, build_node
 from .participant import install_signal_handlers
-from ..runtime.pacing import LiveOptions
 from .plan import RunPlan
 
 STOP_GRACE = 5.0        # s after a stop before the launcher terminates a node, then kills it
@@ -65,7 +67,7 @@ class Launcher:
     def __init__(self, model, *, graph: str, samples: int, taps=(), recorder=None, speed=None,
                  changes=(), change_texts=(), set_args=(), profile=None, frame_option=None,
                  threads: bool = False, session: str | None = None, live: LiveOptions | None = None,
-                 log=None):
+                 log=None, listeners=()):
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
@@ -76,6 +78,7 @@ class Launcher:
         self.frame = self.plan.frame
         self.taps = list(taps)
         self.recorder = recorder
+        self.listeners = list(listeners)     # more listeners of a live run's timing (a display)
         self.threads = threads
         self.argv_common = _common_args(graph, samples, frame_option, set_args, profile, change_texts, speed)
         self.startup = {"compile_seconds": 0.0, "cached": True}
@@ -98,8 +101,10 @@ class Launcher:
         wait_for = [OBSERVER] if (self.taps or self.recorder) else []
         # nobody waits for (or asks credit of) an observer that collects nothing; it still
         # watches the nodes
-        self.collector = Collector(self.plan, self.taps, self.recorder, listen=[self.endpoint],
+        self.collector = Collector(self.plan, self.taps, self.recorder, self.listeners, listen=[self.endpoint],
                                    log=lambda text: self._log(text), managed=True)
+        for listener in self.listeners:
+            listener.begin(self)
         self.collector.open()
         self.collector.declare()
         if self.recorder is not None:
@@ -204,8 +209,9 @@ class Launcher:
         seconds = time.perf_counter() - start
         end = collector.end_sample()
         signals, rates = collector.signals(end) if self.taps else ({}, {})
+        timing = {member.name: member.info["timing"] for member in collector.nodes() if "timing" in member.info}
         result = Result(self.model, signals, rates, end, seconds, collector.control.stop_at is not None,
-                        dict(self.startup))
+                        dict(self.startup), ending_of_session(outcome, collector.control.stop_at), timing)
         result.session = self.session_id
         result.gaps = collector.gaps + self._nodes_counted("gaps")
         result.late = self._nodes_counted("late")
@@ -242,6 +248,8 @@ class Launcher:
             self._escalate()
         if self.recorder is not None and self.recorder.started:
             self.recorder.end(result)
+        for listener in self.listeners:
+            listener.end(result)
         if collector is not None:
             collector.close()
         sessions.remove(self._session_file)
@@ -307,16 +315,34 @@ def run_over_zenoh(model, **kw):
         result = launcher.run()
     except Stop as stop:               # stopped before the nodes had all joined
         launcher.outcome = stop
-    except BaseException:
-        launcher.close(None)
+    except BaseException as exc:
+        launcher.close(_nothing_ran(launcher, ending_of(exc)))
         raise
     outcome = launcher.outcome
-    launcher.close(result if outcome.status == 0 and outcome.state != "interrupted" else None)
+    launcher.close(result if result is not None else _nothing_ran(launcher, ending_of_session(outcome, None)))
     if outcome.state == "interrupted":
         raise KeyboardInterrupt
+    if outcome.state == "terminated":
+        raise Terminated()
     if outcome.status != 0:
         raise SessionFailed(outcome.message)
     return result, launcher
+
+
+def ending_of_session(outcome: Stop, stop_at) -> Ending:
+    """How a session over zenoh ended, said as an in-process run says it."""
+    if outcome.state == "complete":
+        return Ending("stopped" if stop_at is not None else "complete")
+    if outcome.state in ("interrupted", "terminated", "overrun"):
+        return Ending(outcome.state, outcome.message)
+    if outcome.state == "stopped" and outcome.status == 0:
+        return Ending("stopped")
+    return Ending("failed", outcome.message)
+
+
+def _nothing_ran(launcher, ending: Ending) -> Result:
+    """The result of a session that ended before it ran (its listeners still end)."""
+    return Result(launcher.model, {}, {}, 0, 0.0, False, dict(launcher.startup), ending)
 
 
 class SessionFailed(RunFailure):

@@ -10,8 +10,10 @@ Per window of the schedule (pipeline.transport.plan: its index, its first base-r
    nothing is dropped: back-pressure, not loss (zenoh's own congestion control is BLOCK on
    every signal);
 3. in a live run, a node with no input from another node's current frames (a source node, or
-   one fed only frames sent ahead) waits until the window is due on the wall clock
-   (the leader's go + start / rate / speed); the others are paced by their inputs' arrival;
+   one fed only frames sent ahead) waits until the window is released — when its last sample is
+   due, from the session's one start instant (pipeline/transport/timing.py) — the others are
+   paced by their inputs' arrival; every window is timed (TET, lateness, overruns under the
+   graph's overrun policy) and the timing goes out on @timing/<node>;
 4. joins its remote inputs by sample index: the frame of each input signal whose sequence
    number is the window's index, which must start at the window's first sample at that
    signal's rate. A simulation waits for as long as it takes; a live run waits until the
@@ -51,12 +53,14 @@ from ..compiler import load_kernel, plan_node
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
+from ..runtime.pacing import SPIN, Overrun
 from . import keys
 from .checks import checked_frame
 from .control import Stop
 from .membership import MemberState, Refused
 from .participant import Participant
 from .ports import InputPort, OutputPort
+from .timing import NodeTiming
 
 CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
 MISSING_NOTE_EVERY = 1.0      # s: how often a live node says an input was missing at its deadline
@@ -73,8 +77,7 @@ class Counters:
     late: int = 0             # input frames that came after their window was computed
     held: int = 0             # input frames replaced by holding (live)
     zeros: int = 0            # input frames replaced by zeros (live)
-    overruns: int = 0         # live: windows that ended after the next one was due
-    tet_sum: float = 0.0      # task execution time (kernel), s
+    tet_sum: float = 0.0      # the kernel's time (a live run's full TET: NodeTiming), s
     tet_max: float = 0.0
 
 
@@ -100,6 +103,7 @@ class NodeRunner(Participant):
         self._missing_noted_at = {}
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
+        self.timing: NodeTiming | None = None     # a live run's frame timing (declare())
 
     # ---------------------------------------------------------------------- set-up
     def build(self) -> None:
@@ -145,6 +149,8 @@ class NodeRunner(Participant):
         # live: a node fed by another node's current frames is paced by their arrival; one with
         # none (a source node, or one fed only frames sent ahead) follows the wall clock itself
         self.paced = plan.live.live and not any(inp.port.signal not in plan.ahead for inp in self.inputs)
+        if plan.live.live:
+            self.timing = NodeTiming(plan, self.name, self.connection, node, warn=self.journal.note)
 
     # ----------------------------------------------------------------------- running
     def run(self) -> Stop:
@@ -156,6 +162,8 @@ class NodeRunner(Participant):
                 self.build()
                 for change in self._own_changes:
                     self.node.check_param(change.block, change.param, change.value)
+                if self.plan.live.live:
+                    self.node.live_check()       # before anything of the world is opened
                 self.node.open()
             except Exception as exc:
                 raise _failure(self.name, exc) from exc
@@ -171,8 +179,15 @@ class NodeRunner(Participant):
                 outcome = Stop("complete", 0) if self.control.stop_at is None else Stop("stopped", 0)
             except Stop as stop:
                 outcome = stop
+            except Overrun as exc:         # the overrun policy `stop`: the whole session ends
+                message = f"node '{self.name}': {exc}"
+                outcome = Stop("overrun", 1, message)
+                self.control.stop_session(None, "overrun", message)
             except RunFailure as exc:
                 raise _failure(self.name, exc) from exc
+            finally:
+                if self.timing is not None:
+                    self.timing.flush()
         except Refused as exc:
             outcome = Stop("refused", 1, exc.render())
             self.state = "refused"
@@ -190,8 +205,10 @@ class NodeRunner(Participant):
         if outcome.state != "failed":
             self.state = outcome.state if outcome.state != "complete" else "finished"
             self.control.flush_progress()
+            timing = {"timing": self.timing.summary()} if self.timing is not None else {}
             self.control.publish_finished(state=outcome.state, sample=self.end_sample, counters=self._counters(),
-                                          published={output.name: output.published for output in self.outputs})
+                                          published={output.name: output.published for output in self.outputs},
+                                          **timing)
         self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()
         return outcome
@@ -202,10 +219,12 @@ class NodeRunner(Participant):
 
     def _loop(self) -> None:
         plan, node, control = self.plan, self.node, self.control
-        windows, rate = plan.windows, plan.model.base_rate
+        windows = plan.windows
         last_window = len(windows) - 1
-        speed = plan.live.speed
         deadline_seconds = plan.live.deadline_for(plan.frame_seconds)
+        timing = self.timing
+        if timing is not None:
+            timing.start(control.go_at)
         changes = list(self._own_changes)
         if node.plan.ahead:
             node.step(0, 0)                # window 0 of each delay sent ahead: its initial state
@@ -227,11 +246,15 @@ class NodeRunner(Participant):
             while changes and changes[0].sample <= start:
                 change = changes.pop(0)
                 node.set_param(change.block, change.param, change.value)
-            if speed is not None:
-                due = control.go_at + start / rate / speed
+            if timing is not None:
+                # released when its last sample is due (pipeline/runtime/pacing.py); inputs from
+                # other nodes may be late by the deadline, then the missing-input policy applies
                 if self.paced:
-                    self.loop.wait_until(lambda: control.stop_now is not None, due)
-                deadline = due + deadline_seconds
+                    self.loop.wait_until(lambda: control.stop_now is not None,
+                                         timing.pacer.due(start + length) - SPIN)
+                    lateness = timing.pacer.release(start + length)
+                missed_before = counters.held + counters.zeros
+                deadline = timing.pacer.due(start + length) + deadline_seconds
             else:
                 deadline = None
                 if window >= self._credit_limit:
@@ -241,6 +264,8 @@ class NodeRunner(Participant):
                 if start >= control.stop_at:
                     return
                 length = min(length, control.stop_at - start)
+            if timing is not None and not self.paced:
+                lateness = timing.pacer.begin(start + length)
             if trace is not None:
                 trace[0][window] = time.monotonic_ns()
             began = clock()
@@ -260,6 +285,10 @@ class NodeRunner(Participant):
             stopped = done < length or node.stop_requested
             last = stopped or window == last_window or \
                 (control.stop_at is not None and start + done >= control.stop_at)
+            if timing is not None:     # (the frame's publishing below is part of the next one's lead)
+                following = windows[window + 1] if not last else (start + length, plan.frame)
+                timing.done(window, following[0] + following[1], lateness,
+                            counters.held + counters.zeros - missed_before)
             if last:
                 flags |= FLAG_LAST
             self._publish(window, start, flags)
@@ -274,8 +303,6 @@ class NodeRunner(Participant):
             if self._ahead_ports:
                 self._publish_ahead(window + 1)
             control.flush_progress(at_least=progress_every)
-            if speed is not None and time.monotonic() > control.go_at + windows[window + 1][0] / rate / speed:
-                counters.overruns += 1
 
     def _check_routes(self) -> None:
         """Every member is there, so every subscriber is known: read the matching state now
@@ -462,7 +489,8 @@ class NodeRunner(Participant):
         counters = self.counters
         return {"windows": counters.windows, "frames_in": counters.frames_in, "frames_out": counters.frames_out,
                 "gaps": counters.gaps, "late": counters.late, "held": counters.held, "zeros": counters.zeros,
-                "rejected": self.rejected, "overruns": counters.overruns,
+                "rejected": self.rejected,
+                "overruns": self.timing.pacer.stats.overruns if self.timing is not None else 0,
                 "tet_us_mean": round(counters.tet_sum / counters.windows * 1e6, 1) if counters.windows else 0.0,
                 "tet_us_max": round(counters.tet_max * 1e6, 1)}
 
@@ -477,6 +505,8 @@ class NodeRunner(Participant):
                                                        "dtype": model.blocks[sig[0]].out_dtypes[sig[1]]}
                                 for sig in self.plan.node_signals(self.name)},
                     "events": self.journal.events[-20:]})
+        if self.timing is not None:
+            out["timing"] = self.timing.summary()
         return out
 
     # ------------------------------------------------------------------- tracing

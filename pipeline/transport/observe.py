@@ -19,7 +19,7 @@ import numpy as np
 import zenoh
 
 from ..errors import Loc, UserError, did_you_mean, one_of
-from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_ZEROS, FrameError, decode, signal_key
+from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_ZEROS, FrameError, decode, signal_key, timing_key
 from . import keys, sessions
 from .config import ROUTER_DEFAULT, open_session, zenoh_config
 
@@ -75,22 +75,36 @@ def status_table(session: str, statuses: dict, tokens: dict, nodes=()) -> list[s
     hashes = {token.hash for token in tokens.values()}
     lines = [f"session {session}: {len(names)} nodes, graph hash {', '.join(sorted(hashes)) or '?'}"]
     head = (f"{'node':<14} {'state':<10} {'alive':<5} {'window':>13} {'sample':>10} {'frames in':>9} "
-            f"{'out':>9} {'gaps':>5} {'late':>5} {'held':>5} {'zeros':>5} {'rejected':>8} {'TET µs':>13}")
+            f"{'out':>9} {'gaps':>5} {'late':>5} {'held':>5} {'zeros':>5} {'rejected':>8} {'TET µs':>17} "
+            f"{'overruns':>8}")
     lines.append(head)
     for name in names:
         member = statuses.get(("node", name), {})
         alive = "yes" if ("node", name) in tokens else "NO"
         window = f"{member.get('window', '-')}/{member.get('windows_total', '-')}" if member else "-"
-        tet = f"{member.get('tet_us_mean', 0):.1f}/{member.get('tet_us_max', 0):.0f}" if member else "-"
         lines.append(f"{name:<14} {member.get('state', 'absent'):<10} {alive:<5} {window:>13} "
                      f"{member.get('sample', '-'):>10} {member.get('frames_in', '-'):>9} {member.get('frames_out', '-'):>9} "
                      f"{member.get('gaps', '-'):>5} {member.get('late', '-'):>5} {member.get('held', '-'):>5} "
-                     f"{member.get('zeros', '-'):>5} {member.get('rejected', '-'):>8} {tet:>13}")
+                     f"{member.get('zeros', '-'):>5} {member.get('rejected', '-'):>8} {_tet(member):>17} "
+                     f"{member.get('overruns', '-'):>8}")
+        for device, state in (member.get("timing") or {}).get("devices", {}).items():
+            lines.append(f"  {device}: " + (" ".join(f"{k} {v}" for k, v in state.items()) or "ok"))
     for (kind, name), member in statuses.items():
         if kind == "observer":
             lines.append(f"observer {name}: {member.get('state')}, {member.get('windows', 0)} windows collected, "
                          f"gaps {member.get('gaps', 0)}, rejected {member.get('rejected', 0)}")
     return lines
+
+
+def _tet(member: dict) -> str:
+    """The TET column: p50/p99/max over the last seconds of a live node, else the kernel's mean/max."""
+    if not member:
+        return "-"
+    timing = member.get("timing")
+    if timing:
+        tet = timing["tet_us"]
+        return f"{tet['p50']:.0f}/{tet['p99']:.0f}/{tet['max']:.0f}"
+    return f"{member.get('tet_us_mean', 0):.1f}/{member.get('tet_us_max', 0):.0f}"
 
 
 def status(session=None, endpoints=(), as_json=False, tls=None, mode="peer", echo=print) -> int:
@@ -174,6 +188,35 @@ class TapStats:
                 + (f"  gaps {self.gaps}" if self.gaps else "") + (f"  [{', '.join(flags)}]" if flags else ""))
 
 
+class TimingTapStats:
+    """What a tap of a live node's frame timing (@timing/<node>) has seen: the frames timed,
+    their TET and start lateness over the last ones, the overruns and inputs missed."""
+
+    def __init__(self, keep: int = 2000):
+        self.rate = 1.0
+        self.frames = self.timed = self.overruns = self.missed = 0
+        self.recent = collections.deque(maxlen=keep)
+        self.ended = False
+
+    def add(self, frame) -> None:
+        self.frames += 1
+        self.rate = frame.rate
+        self.timed += frame.count
+        self.overruns += int(frame.data[:, 2].sum())
+        self.missed += int(frame.data[:, 3].sum())
+        self.recent.extend(map(tuple, frame.data[:, :2]))
+
+    def line(self, name: str, seconds: float) -> str:
+        if not self.recent:
+            return f"{name}: no frames timed yet"
+        recent = np.asarray(self.recent) * 1e6
+        tet, late = recent[:, 1], recent[:, 0]
+        return (f"{name}: {self.timed} frames timed, TET p50 {np.percentile(tet, 50):.0f} p99 "
+                f"{np.percentile(tet, 99):.0f} max {tet.max():.0f} µs, start lateness p99 "
+                f"{np.percentile(late, 99):.0f} µs (last {len(recent)} frames), overruns {self.overruns}, "
+                f"inputs missed {self.missed}")
+
+
 def tap(target: str, session=None, endpoints=(), frames: int | None = None, seconds: float | None = None,
         interval: float = 0.5, values: bool = False, tls=None, mode="peer", echo=print) -> int:
     zenoh_session, session_id, info = connect(session, endpoints, mode=mode, tls=tls,
@@ -190,16 +233,19 @@ def _tap(zenoh_session, session_id, target, frames, seconds, interval, values, e
     signals = {}
     for body in statuses.values():
         signals.update(body.get("signals", {}))
+        if body.get("timing") is not None:        # a live node's frame timing is tapped too
+            signals[f"@timing/{body.get('name')}"] = {"rate": 0.0, "timing": True}
     if not statuses:
         raise UserError(f"session {session_id}: no node answered", hint="is the session still running?")
-    if not dot or target not in signals:
+    if target not in signals or not (dot or signals[target].get("timing")):
         raise UserError(f"tap {target}: no such block output in session {session_id}", loc=Loc("tap"),
                         allowed=one_of(sorted(signals)), hint=did_you_mean(target, signals))
     spec = signals[target]
-    stats = TapStats(float(spec["rate"]))
+    timing = bool(spec.get("timing"))
+    key = timing_key(session_id, target.split("/", 1)[1]) if timing else signal_key(session_id, block, port)
+    stats = TimingTapStats() if timing else TapStats(float(spec["rate"]))
     incoming = collections.deque()
-    subscriber = zenoh_session.declare_subscriber(signal_key(session_id, block, port),
-                                                  lambda sample: incoming.append(sample.payload.to_bytes()))
+    subscriber = zenoh_session.declare_subscriber(key, lambda sample: incoming.append(sample.payload.to_bytes()))
     ended = threading.Event()
     live = zenoh_session.liveliness().declare_subscriber(
         keys.members_key(session_id, "node"),
