@@ -48,11 +48,16 @@ def read_live(errors: Diagnostics, doc: Document, data: dict) -> dict | None:
         if value is None:
             continue
         if value not in choices:
-            errors.add(f"live.{key} must be {' or '.join(choices)}, got {value!r}", doc.loc(("live", key)),
+            errors.add(f"live.{key} must be {_either(choices)}, got {value!r}", doc.loc(("live", key)),
                        allowed=", ".join(choices), hint=hint)
         else:
             out[key] = value
     return out
+
+
+def _either(choices) -> str:
+    """'a or b', 'a, b or c'."""
+    return ", ".join(choices[:-1]) + " or " + choices[-1]
 
 
 def _number_from(value, low, closed: bool) -> bool:

@@ -234,9 +234,9 @@ class _Delivery:
                     rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
                     parts.clear()
                 frames[sig] = (-(-first // port.ratio), rows)
+            self.batch_start = end     # before the listeners: one that raises does not see them twice
             for listener in self.listeners:
                 listener.frame(first, end - first, frames)
-            self.batch_start = end
         if self.timing is not None:
             self.timing.flush()
 

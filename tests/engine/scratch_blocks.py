@@ -3,9 +3,11 @@ fixture for one test at a time, so the library's registry stays the shipped one)
 
 They are module attributes because a generated kernel imports the block classes it calls.
 """
+import time
+
 import numpy as np
 
-from pipeline.block import Block, In, Out, Param, compiled, compiled_helper, registry
+from pipeline.block import Block, In, IOBlock, Out, Param, ParamError, compiled, compiled_helper, registry
 
 PULSE = In("pulse", width=1, doc="added to the output where the port exists")
 ECHO = Out("echo", width=1, doc="the sum, where the port exists")
@@ -125,4 +127,53 @@ SCRATCH_TYPES = (ScratchOptional, ScratchClash, ScratchUnbound, ScratchRaises, S
 
 # defining a block class registers it: take them out again (the fixture puts them back per test)
 for _cls in SCRATCH_TYPES:
+    registry().pop(_cls.type)
+
+
+class ScratchActuator(IOBlock):
+    """A stand-in for a device a live run drives: it notes every frame, its safe state and its
+    closing in a journal file (so a test in another process can read them), and can take
+    `delay` seconds per frame (a device that stalls, or a node that overruns).
+
+    journal lines: "open", "frame K0 N", "safe", "close"
+    """
+
+    type = "scratch_actuator"
+    domain = "scratch"
+    actuator = True
+    params = (Param("journal", "string", doc="file the block appends its calls to"),
+              Param("delay", "float", default=0.0, unit="s", range="[0, 10]", doc="sleep per frame"),
+              Param("safe_value", "float", default=0.0, doc="written by safe()"),
+              Param("refuse_live", "bool", default=False, doc="live_check refuses the run"))
+    inputs = (In("in", width=1),)
+
+    def live_check(self, ctx):
+        if self.p.refuse_live:
+            raise ParamError("refuse_live", "the device is not connected", "a connected device")
+
+    def open(self, ctx):
+        self.ctx = ctx
+        self._note("open")
+
+    def consume(self, k0, n, frames):
+        if self.p.delay:
+            time.sleep(self.p.delay)
+        self._note(f"frame {k0} {n}")
+
+    def safe(self):
+        self._note(f"safe {self.p.safe_value:g}")
+
+    def close(self):
+        self._note("close")
+
+    def status(self):
+        return {"state": "driving"}
+
+    def _note(self, text: str) -> None:
+        with open(self.p.journal, "a", encoding="utf-8") as journal:
+            journal.write(text + "\n")
+
+
+SCRATCH_TYPES = SCRATCH_TYPES + (ScratchActuator,)
+for _cls in (ScratchActuator,):
     registry().pop(_cls.type)
