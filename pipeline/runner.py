@@ -16,7 +16,7 @@ from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
 from .signals import terminate_on_sigterm
-from .runtime.pacing import LiveOptions, set_priority
+from .runtime.pacing import LiveOptions
 from .validation import Model, load_model, parse_change
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
@@ -111,8 +111,6 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
     wanted = set(saved) | set(recorder.taps if recorder else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement)
-    if options.live:
-        set_priority(options.priority)
     if where == "in-process":
         try:
             session = Session(model, taps=kept, frame=frame)

@@ -1,6 +1,6 @@
 """`live:`: how a run paced by the wall clock behaves (pipeline/runtime/pacing.py,
 pipeline/transport): `overrun` says what a frame that ends after its deadline does (count,
-warn, stop), `priority` whether the process asks for real-time scheduling; an input from
+warn, stop), `priority` whether the pacing thread asks for real-time scheduling; an input from
 another node that is late is waited for `deadline_ms`, then replaced as `missing` says (hold or
 zeros); a lost peer may come back within `reconnect_s`."""
 from __future__ import annotations
@@ -19,7 +19,9 @@ CHOICES = (("missing", ("hold", "zeros"), "hold repeats an input's last sample, 
            ("overrun", ("count", "warn", "stop"),
             "what a frame that ends after its deadline does: counted, counted and reported, or "
             "the end of the run (sinks safe)"),
-           ("priority", ("normal", "realtime"), "realtime asks for SCHED_FIFO (a real-time target)"))
+           ("priority", ("auto", "realtime", "normal"),
+            "realtime: the pacing thread under SCHED_FIFO (refused where not allowed); auto: realtime "
+            "where the system allows it; normal: an ordinary thread"))
 
 
 def read_live(errors: Diagnostics, doc: Document, data: dict) -> dict | None:

@@ -8,13 +8,19 @@ release. t0 is the session's start instant, shared by every node of a session (a
 the leader's wall-clock start instant to its own monotonic clock), so nodes stay in step through
 their deadlines, never by free-running loops.
 
-**How it waits.** Until R_w − SPIN it sleeps; the rest it spins on the clock. On this 2-vCPU VM
-`time.sleep` wakes a median 80–100 µs late (the kernel's timer slack and the scheduler; see
-bench/live_bench.py), so sleeping to R_w itself would start every frame that late; spinning the
-last SPIN = 200 µs makes the median start a few µs late and costs at most 200 µs of CPU per frame
-(2% of a core at 100 frames/s, 20% at 1000/s). Scheduling delays beyond that (another process
-holding the core) are not something a Python loop can spin away: `priority: realtime` (SCHED_FIFO)
-is for that.
+**How it waits**, and at which priority (`live: {priority: auto | realtime | normal}`). Measured
+here (bench/live_bench.py, a 2-vCPU VM shared with other work, load 5): an ordinary process that
+sleeps to a deadline wakes a median 80–100 µs late and p99 4–15 ms late, whenever another
+process holds the core; spinning on the clock does not help it (a spinning process uses up its
+share and is preempted just before its release: p99 got worse, 14 ms). Under SCHED_FIFO the
+kernel wakes the pacing thread within ~25 µs and nothing ordinary preempts it: sleeping until
+SPIN = 100 µs before the release and spinning the rest made every frame start within a few µs
+(p99 3 µs, no overrun at load 5). So:
+- `realtime`: the pacing thread (only it: not the recorder's, not zenoh's, not child processes)
+  runs under SCHED_FIFO for the run, sleeps, then spins the last SPIN; refused clearly where the
+  system does not allow it;
+- `normal`: it sleeps to the release, nothing else (median ~0.1 ms late);
+- `auto` (the default): realtime where the system allows it, else normal (said in the status).
 
 **What it measures**, per frame: the start lateness (actual start − R_w, the frame-start jitter),
 the task execution time TET (end of the frame's work − its start: kernel and I/O), and whether it
@@ -29,15 +35,17 @@ from __future__ import annotations
 
 import os
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import UserError
 
-SPIN = 200e-6              # s: spun on the clock before a release instead of slept (see above)
+SPIN = 100e-6              # s: under SCHED_FIFO, spun on the clock before a release (see above)
 OVERRUN_POLICIES = ("count", "warn", "stop")
-PRIORITIES = ("normal", "realtime")
+PRIORITIES = ("auto", "realtime", "normal")
+FIFO_PRIORITY = 50         # SCHED_FIFO priority of a pacing thread (1 … 99; above kernel worker defaults)
 WINDOW_SECONDS = 5.0       # the statistics shown live cover this much wall time
 
 
@@ -124,7 +132,7 @@ class LiveOptions:
     missing: str = "hold"
     reconnect: float = 0.0
     overrun: str = "warn"
-    priority: str = "normal"
+    priority: str = "auto"
 
     @property
     def live(self) -> bool:
@@ -142,7 +150,7 @@ class LiveOptions:
         deadline = spec.get("deadline_ms")
         return cls(speed, None if deadline is None else deadline / 1000.0, spec.get("missing", "hold"),
                    float(spec.get("reconnect_s", 0.0)), spec.get("overrun", "warn"),
-                   spec.get("priority", "normal"))
+                   spec.get("priority", "auto"))
 
 
 class Pacer:
@@ -150,7 +158,7 @@ class Pacer:
     seconds) is the instant sample 0 was due: set it when the run starts."""
 
     def __init__(self, base_rate: float, speed: float, frame: int, policy: str = "warn",
-                 warn=None, spin: float = SPIN, t0: float = 0.0):
+                 warn=None, spin: float = 0.0, t0: float = 0.0):
         if policy not in OVERRUN_POLICIES:
             raise UserError(f"live: overrun must be one of {', '.join(OVERRUN_POLICIES)}, got {policy!r}")
         self.seconds_per_sample = 1.0 / (base_rate * speed)
@@ -201,17 +209,26 @@ class Pacer:
         return timing
 
 
-def set_priority(priority: str) -> None:
-    """`realtime`: this process under SCHED_FIFO, as a real-time target runs (it preempts every
-    ordinary process when its frame is due); a clear error where the system does not allow it.
-    `normal` changes nothing."""
+@contextmanager
+def pacing_priority(priority: str):
+    """Run the block (the pacing loop) at this priority, in this thread only; yields the spin
+    the Pacer should use (SPIN under SCHED_FIFO, 0 otherwise) and the class it got."""
     if priority not in PRIORITIES:
         raise UserError(f"live: priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
     if priority == "normal":
+        yield 0.0, "normal"
         return
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+        before = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
     except (OSError, AttributeError) as exc:
-        raise UserError(f"live: priority realtime needs SCHED_FIFO, which this system refused ({exc})",
-                        hint="run as a user allowed real-time scheduling (e.g. rtprio in "
-                             "/etc/security/limits.conf), or use priority: normal") from None
+        if priority == "realtime":
+            raise UserError(f"live: priority realtime needs SCHED_FIFO, which this system refused ({exc})",
+                            hint="run as a user allowed real-time scheduling (e.g. rtprio in "
+                                 "/etc/security/limits.conf), or use priority: auto or normal") from None
+        yield 0.0, "normal"          # auto: what the system allows
+        return
+    try:
+        yield SPIN, "realtime"
+    finally:
+        os.sched_setscheduler(0, before[0], before[1])

@@ -15,7 +15,7 @@ from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
 from .listener import Result, _Collector
 from .node import Node, RunFailure
-from .pacing import LiveOptions, Pacer
+from .pacing import LiveOptions, Pacer, pacing_priority
 from .schedule import Schedule, ticks
 
 
@@ -109,9 +109,11 @@ class Session:
                 if pacer is not None:
                     node.live_check()
                 node.open()
-            if pacer is not None:
-                pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts
-            self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress, delivery)
+            with pacing_priority(live.priority if pacer is not None else "normal") as (spin, _):
+                if pacer is not None:
+                    pacer.spin = spin
+                    pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts
+                self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress, delivery)
             ending = Ending("stopped" if progress.stopped else "complete")
         except BaseException as exc:
             ending = ending_of(exc)

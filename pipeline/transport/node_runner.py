@@ -53,7 +53,7 @@ from ..compiler import load_kernel, plan_node
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..runtime import Node, RunFailure, ticks
-from ..runtime.pacing import SPIN, Overrun
+from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .checks import checked_frame
 from .control import Stop
@@ -175,7 +175,10 @@ class NodeRunner(Participant):
             self._check_routes()
             self.state = "running"
             try:
-                self._loop()
+                with pacing_priority(self.plan.live.priority if self.timing else "normal") as (spin, _):
+                    if self.timing is not None:
+                        self.timing.pacer.spin = spin
+                    self._loop()
                 outcome = Stop("complete", 0) if self.control.stop_at is None else Stop("stopped", 0)
             except Stop as stop:
                 outcome = stop
@@ -251,7 +254,7 @@ class NodeRunner(Participant):
                 # other nodes may be late by the deadline, then the missing-input policy applies
                 if self.paced:
                     self.loop.wait_until(lambda: control.stop_now is not None,
-                                         timing.pacer.due(start + length) - SPIN)
+                                         timing.pacer.due(start + length) - timing.pacer.spin)
                     lateness = timing.pacer.release(start + length)
                 missed_before = counters.held + counters.zeros
                 deadline = timing.pacer.due(start + length) + deadline_seconds
