@@ -147,3 +147,33 @@ def test_sigterm_ends_a_session_over_zenoh_with_its_end_record(tmp_path):
     end = rec.metadata["rehabflow.end"]
     assert end["outcome"] == "terminated" and not rec.truncated
     assert len(rec.timing["main"].index) > 0
+
+
+def two_nodes(journal, delay, overrun) -> dict:
+    graph = actuated(journal, delay=delay, live={"overrun": overrun, "deadline_ms": 50})
+    graph["nodes"] = {"source": ["wave"], "drive": ["valve"]}
+    return graph
+
+
+def test_a_node_that_overruns_every_frame_is_counted_over_zenoh(scratch, tmp_path):
+    from pipeline.transport.launcher import run_over_zenoh
+    model = load_model(two_nodes(tmp_path / "j", delay=0.015, overrun="count"))
+    result, _ = run_over_zenoh(model, graph=None, samples=200, taps=[], threads=True, speed=1.0,
+                               live=LiveOptions.from_graph(model.flat.live, 1.0))
+    assert result.ending.outcome == "complete"
+    drive = result.timing["drive"]
+    assert drive["frames"] == 20 and drive["overruns"] >= 19       # every frame but perhaps the first
+    assert journal_of(tmp_path / "j")[-2:] == ["safe 0", "close"]
+
+
+def test_overrun_policy_stop_ends_a_session_over_zenoh_with_the_devices_safe(scratch, tmp_path):
+    from pipeline.transport.launcher import SessionFailed, run_over_zenoh
+    journal = tmp_path / "j"
+    model = load_model(two_nodes(journal, delay=0.015, overrun="stop"))
+    with pytest.raises(SessionFailed, match="overran its deadline"):
+        run_over_zenoh(model, graph=None, samples=10_000, taps=[], threads=True, speed=1.0,
+                       live=LiveOptions.from_graph(model.flat.live, 1.0))
+    lines = journal_of(journal)
+    frames = [line for line in lines if line.startswith("frame")]
+    assert len(frames) < 100                             # it stopped soon, not after 100 frames
+    assert lines[-2:] == ["safe 0", "close"]
