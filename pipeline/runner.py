@@ -6,6 +6,7 @@ process) and runs it; the `RunReport` it returns holds the result and what the c
 """
 from __future__ import annotations
 
+import dataclasses
 import signal
 import time
 from dataclasses import dataclass, field
@@ -15,12 +16,14 @@ from .errors import UserError, one_of
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
-from .signals import terminate_on_sigterm
+from .block import RunContext
+from .signals import SignalWatch, terminate_on_sigterm
 from .runtime.pacing import LiveOptions
 from .validation import Model, load_model, parse_change
 
-#: where the nodes of a run go: "auto" = a process per node if the graph has several nodes,
-#: else this process; "in-process" (no zenoh), "processes" (even for one node), "threads"
+#: where the nodes of a run go: "auto" = a process per node if the graph has several nodes or
+#: the run is live (so that `rehabflow status`, `tap`, `estop` and `arm` reach it from another
+#: terminal), else this process; "in-process" (no zenoh), "processes" (even for one node), "threads"
 PLACEMENTS = ("auto", "in-process", "processes", "threads")
 
 
@@ -53,8 +56,9 @@ class RunReport:
 
 def run(graph: str | Path | dict | Model, *, duration: float | None = None, frame: int | None = None,
         set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
-        speed: float | None = None, live: bool = False, changes=(), record: str | Path | None = None,
-        record_taps=(), placement: str = "auto", argv=(), listeners=(), warn=None) -> RunReport:
+        speed: float | None = None, live: bool = False, arming: str = "never", shadow: bool = False,
+        changes=(), record: str | Path | None = None, record_taps=(), placement: str = "auto", argv=(),
+        listeners=(), warn=None, run_context=None) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
@@ -65,22 +69,28 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path, or "auto" for
     recordings/<graph>-<time>.mcap; record_taps: the signals to record (default: all);
     placement: one of PLACEMENTS; argv: the command line, kept in the recording; listeners: more
-    Listeners of the run (a display); warn(text): hears of overruns.
+    Listeners of the run (a display); warn(text): hears of overruns. arming: may a stimulator
+    arm — never, auto (when its gate opens), operator (when run_context.operator_armed is set);
+    shadow: every actuator disarmed, recording what it would have sent; run_context: the
+    pipeline.block.RunContext whose events the operator sets (arm, emergency stop), in this
+    process or, over zenoh, published to every node.
 
     SIGTERM ends the run like Ctrl-C (I/O blocks safe, then the recording closed with an end
     record saying so) and raises runtime.ending.Terminated.
     """
     previous = terminate_on_sigterm()      # from the start: a SIGTERM while compiling ends cleanly too
+    run_context = run_context or RunContext()
     try:
-        return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, changes, record,
-                    record_taps, placement, argv, listeners, warn)
+        with SignalWatch(run_context.estop):  # Ctrl-C or SIGTERM: actuators stop at once
+            return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow,
+                        changes, record, record_taps, placement, argv, listeners, warn, run_context)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, changes, record, record_taps,
-         placement, argv, listeners, warn) -> RunReport:
+def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow, changes,
+         record, record_taps, placement, argv, listeners, warn, run_context) -> RunReport:
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
     if duration is not None and not duration > 0:
@@ -95,7 +105,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
     samples = int(round(seconds * model.base_rate))
     if live and speed is None:
         speed = 1.0
-    options = LiveOptions.from_graph(model.flat.live, speed)
+    options = dataclasses.replace(LiveOptions.from_graph(model.flat.live, speed), arming=arming, shadow=shadow)
     scheduled = [parse_change(text, model) for text in changes]
     all_signals = model.signals()
     saved = [resolve_signal(model, t, "--tap") for t in taps] if taps else (all_signals if save else [])
@@ -110,7 +120,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
         raise UserError("--record-taps needs --record")
     wanted = set(saved) | set(recorder.taps if recorder else [])
     kept = [s for s in all_signals if s in wanted]
-    where = _placement(model, placement)
+    where = _placement(model, placement, options.live)
     if where == "in-process":
         try:
             session = Session(model, taps=kept, frame=frame)
@@ -120,7 +130,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
             raise
         startup = time.perf_counter() - t0
         result = session.run(samples, changes=scheduled, keep=bool(save or taps), live=options, warn=warn,
-                             listeners=([recorder] if recorder else []) + list(listeners))
+                             listeners=([recorder] if recorder else []) + list(listeners), run=run_context)
         report = RunReport(model, result, session.frame, startup, dict(session.startup), where)
     else:
         if isinstance(graph, (dict, Model)):
@@ -129,7 +139,8 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
         result, launcher = run_over_zenoh(
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
-            frame_option=frame, threads=where == "threads", live=options, listeners=list(listeners))
+            frame_option=frame, threads=where == "threads", live=options, listeners=list(listeners),
+            controls=run_context)
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
     report.saved, report.recorder, report.speed_factor = saved, recorder, options.speed
@@ -140,11 +151,11 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, cha
     return report
 
 
-def _placement(model: Model, placement: str) -> str:
-    """Several nodes run over zenoh (one process each); one node runs in-process, unless asked."""
+def _placement(model: Model, placement: str, live: bool) -> str:
+    """Several nodes, or a live run, over zenoh (a process per node); else in this process."""
     if placement != "auto":
         return placement
-    return "processes" if len(model.nodes) > 1 else "in-process"
+    return "processes" if len(model.nodes) > 1 or live else "in-process"
 
 
 def _label(graph, model: Model) -> str:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -55,9 +56,38 @@ _REGISTRY: dict[str, type["Block"]] = {}
 
 
 # ------------------------------------------------------------------------- the contract
+def _no_event(kind: str, **fields) -> None:
+    """Where a block's events go when nothing listens (a simulation, a test)."""
+
+
+@dataclass
+class RunContext:
+    """What an I/O block knows about the run it is in, given when the run opens it.
+
+    live: the run is paced by the wall clock and drives real devices; session: its id ("local"
+    in one process); arming: whether an actuator that needs arming (a stimulator) may arm:
+    "never" (a simulation, `--shadow`), "auto" (`--arm`: as soon as its gate opens) or
+    "operator" (when the operator says so: `operator_armed` is set); emit(kind, **fields): an
+    event the terminal shows and the recording keeps (a limit hit, arming, a device error),
+    callable from any thread; estop: set when the run must stop stimulating now; shadow: the
+    run's actuators are disarmed (they drive nothing, and record what they would have sent)."""
+
+    live: bool = False
+    session: str = "local"
+    arming: str = "never"
+    shadow: bool = False              # every actuator disarmed: record what would have been sent
+    emit: object = _no_event
+    #: the operator said arm (arming "operator"): set by the terminal's key or `rehabflow arm`
+    operator_armed: threading.Event = field(default_factory=threading.Event)
+    #: an emergency stop (Space, `rehabflow estop`, the session's estop topic, Ctrl-C or SIGTERM
+    #: arriving): an actuator stops at once, whatever its thread
+    estop: threading.Event = field(default_factory=threading.Event)
+
+
 @dataclass
 class BlockContext:
-    """What a block instance knows about its place in the graph, after width/rate resolution."""
+    """What a block instance knows about its place in the graph, after width/rate resolution
+    (and, for an I/O block, about the run it is in: `run`)."""
 
     name: str
     rate: float | None          # Hz; None for a constant (rate-free) signal
@@ -67,6 +97,7 @@ class BlockContext:
     in_dtypes: dict = field(default_factory=dict)
     out_dtypes: dict = field(default_factory=dict)
     in_rates: dict = field(default_factory=dict)
+    run: RunContext = field(default_factory=RunContext)
 
     @property
     def fs(self) -> float:

@@ -1,53 +1,129 @@
-"""What the terminal shows while a live run goes, and what it says at the end about deadlines."""
+"""What the terminal shows while a live run goes, the keys the operator has, and what it says at
+the end about deadlines."""
 from __future__ import annotations
 
+import os
 import sys
+import threading
 import time
 
 from ..runtime import Listener
 from ..runtime.pacing import WINDOW_SECONDS, TimingStats
 
 REDRAW_SECONDS = 0.5
+KEYS = "Space: emergency stop (stimulation off at once)   A: arm the stimulator   Ctrl-C: stop the run"
+EVENT_LINES = 3              # the newest events shown under the nodes
 
 
 class LiveDisplay(Listener):
     """A line per node, redrawn every half second on a terminal: its task execution time (median,
     p99, max over the last WINDOW_SECONDS), frame-start jitter, overruns, inputs missed and the
-    state of its I/O blocks. Off the terminal it prints nothing while the run goes."""
+    state of its I/O blocks; under them the newest events (limit hits, arming, device errors).
+    Off the terminal it prints nothing while the run goes. On a terminal it also reads keys:
+    Space sets the run's emergency stop, A arms (controls: the pipeline.block.RunContext the run
+    was given)."""
 
-    def __init__(self, speed: float, stream=None):
+    def __init__(self, speed: float, stream=None, controls=None):
         self.speed = speed
         self.stream = stream or sys.stderr
         self.on_terminal = self.stream.isatty()
+        self.controls = controls
         self.ring = 1
         self.stats: dict = {}
         self.devices: dict = {}
+        self.events: list = []
         self._drawn = 0
         self._next = 0.0
+        self._keys = None
 
     def begin(self, run) -> None:
         """run: the Session (or the launcher) with its model and frame."""
         self.ring = int(WINDOW_SECONDS * run.model.base_rate / run.frame * self.speed) + 1
+        if self.on_terminal and self.controls is not None and sys.stdin.isatty():
+            self._keys = KeyReader(self._on_key)
+            self._keys.start()
 
     def timing(self, node, first_frame, rows, devices) -> None:
         self.stats.setdefault(node, TimingStats(self.ring)).add_rows(rows)
         self.devices[node] = devices
-        now = time.monotonic()
-        if self.on_terminal and now >= self._next:
-            self._next = now + REDRAW_SECONDS
-            self._draw()
+        self._redraw()
 
-    def _draw(self) -> None:
+    def event(self, event) -> None:
+        self.events.append(describe_event(event))
+        if not self.on_terminal:          # what matters is said even where nothing is redrawn
+            self.stream.write(f"{self.events[-1]}\n")
+        self._redraw(force=True)
+
+    def _on_key(self, key: str) -> None:
+        if key == " ":
+            self.controls.estop.set()
+            self.events.append("EMERGENCY STOP (Space)")
+        elif key in "aA":
+            self.controls.operator_armed.set()
+            self.events.append("arm requested (A)")
+        self._redraw(force=True)
+
+    def _redraw(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self.on_terminal or (now < self._next and not force):
+            return
+        self._next = now + REDRAW_SECONDS
         lines = [node_line(node, stats.summary(), self.devices.get(node, {})) for node, stats in self.stats.items()]
+        lines += [f"  {text}" for text in self.events[-EVENT_LINES:]]
+        if self._keys is not None:
+            lines.append(KEYS)
         up = f"\x1b[{self._drawn}F" if self._drawn else ""
         self.stream.write(up + "".join(f"\x1b[2K{line}\n" for line in lines))
         self.stream.flush()
         self._drawn = len(lines)
 
     def end(self, result) -> None:
+        if self._keys is not None:
+            self._keys.stop()
         if self.on_terminal and self._drawn:
             self.stream.write(f"\x1b[{self._drawn}F\x1b[J")
             self.stream.flush()
+        for text in self.events if self.on_terminal else ():
+            self.stream.write(f"{text}\n")
+
+
+class KeyReader:
+    """Single keys from the terminal (cbreak mode) to a callback, on a thread of its own; the
+    terminal is put back as it was when it stops."""
+
+    def __init__(self, on_key):
+        import termios          # here: only a live run at a terminal reads keys
+        self.on_key = on_key
+        self.fd = sys.stdin.fileno()
+        self._saved = termios.tcgetattr(self.fd)
+        self._stopped = threading.Event()
+
+    def start(self) -> None:
+        import tty
+        tty.setcbreak(self.fd)
+        threading.Thread(target=self._read, name="rehabflow-keys", daemon=True).start()
+
+    def _read(self) -> None:
+        import select
+        while not self._stopped.is_set():
+            ready, _, _ = select.select([self.fd], [], [], 0.1)
+            if ready:
+                key = os.read(self.fd, 1).decode(errors="replace")
+                if key:
+                    self.on_key(key)
+
+    def stop(self) -> None:
+        import termios
+        self._stopped.set()
+        termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+
+
+def describe_event(event: dict) -> str:
+    """One line for an I/O block's event."""
+    fields = {k: v for k, v in event.items() if k not in ("kind", "block", "node", "sample")}
+    where = event.get("block", "?")
+    details = ", ".join(f"{k} {v}" for k, v in fields.items())
+    return f"{event.get('kind', 'event')} ({where}, sample {event.get('sample', '?')})" + (f": {details}" if details else "")
 
 
 def node_line(node: str, summary: dict, devices: dict) -> str:

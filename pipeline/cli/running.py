@@ -13,9 +13,10 @@ from .options import format_values, graph_options, parse_speed
 # --help`, `status` or `tap` need neither numpy, numba nor mcap.
 
 
-@cli.command(help="Run a graph as fast as possible (or paced with --speed). A graph with several "
-                   "nodes runs one process per node over zenoh (loopback only); a single-node graph "
-                   "runs in this process unless --zenoh or --threads is given.")
+@cli.command(help="Run a graph as fast as possible, or live (--live: paced by the wall clock, frames "
+                   "timed, devices driven). A graph with several nodes, or a live run, runs one "
+                   "process per node over zenoh (loopback only); a single-node simulation runs in "
+                   "this process unless --zenoh or --threads is given.")
 @click.argument("graph", type=click.Path())
 @click.option("--duration", type=float, metavar="SECONDS", help="how long to run (default: the graph's duration:)")
 @click.option("--frame", type=int, metavar="N", help="samples per frame (results do not depend on it)")
@@ -26,6 +27,9 @@ from .options import format_values, graph_options, parse_speed
               "overruns), its I/O blocks driving their devices")
 @click.option("--speed", metavar="X", help="pace the run at X times real time (default: max, as fast as "
               "possible; with --live: 1)")
+@click.option("--arm", is_flag=True, help="live: arm the stimulator as soon as its arming gate opens "
+              "(otherwise the operator arms it with A at the terminal, or `rehabflow arm`)")
+@click.option("--shadow", is_flag=True, help="live: every actuator disarmed; what it would have sent is recorded")
 @click.option("--change", "changes", multiple=True, metavar="T:BLOCK.PARAM=VALUE",
               help="change a parameter at time T seconds of the sample clock (repeatable)")
 @click.option("--record", is_flag=False, flag_value="auto", default=None, metavar="[OUT.mcap]",
@@ -35,8 +39,9 @@ from .options import format_values, graph_options, parse_speed
 @click.option("--zenoh", "over_zenoh", is_flag=True, help="one process per node over zenoh, even for one node")
 @click.option("--threads", is_flag=True, help="over zenoh, but every node in a thread of this process")
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
-def run(graph, duration, frame, set_args, profile, save, taps, live, speed, changes, record, record_taps,
-        in_process, over_zenoh, threads, quiet):
+def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm, shadow, changes, record,
+        record_taps, in_process, over_zenoh, threads, quiet):
+    from ..block import RunContext
     from ..runner import run as run_graph
     from .live_display import LiveDisplay
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
@@ -47,11 +52,19 @@ def run(graph, duration, frame, set_args, profile, save, taps, live, speed, chan
         chosen[0] if chosen else "", "auto")
     record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
     pace = parse_speed(speed)
-    display = [LiveDisplay(pace or 1.0)] if (live or pace is not None) and not quiet else []
+    paced = live or pace is not None
+    if (arm or shadow) and not paced:
+        raise UserError("--arm and --shadow are for live runs", hint="add --live")
+    if arm and shadow:
+        raise UserError("--arm and --shadow exclude each other", allowed="one of them")
+    controls = RunContext()
+    arming = "never" if shadow else "auto" if arm else "operator" if sys.stdin.isatty() else "never"
+    display = [LiveDisplay(pace or 1.0, controls=controls)] if paced and not quiet else []
     report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile, taps=taps, save=save,
-                       speed=pace, live=live, changes=changes, record=record, record_taps=record_set,
-                       placement=placement, argv=sys.argv[1:], listeners=display,
-                       warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True))
+                       speed=pace, live=live, arming=arming, shadow=shadow, changes=changes, record=record,
+                       record_taps=record_set, placement=placement, argv=sys.argv[1:], listeners=display,
+                       warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True),
+                       run_context=controls)
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)

@@ -27,6 +27,10 @@ from .options import graph_options, observer_options, parse_speed, tls_options, 
 @click.option("--frame", type=int, metavar="N")
 @graph_options
 @click.option("--speed", metavar="X", help="live: pace at X times real time (the same on every node)")
+@click.option("--arming", type=click.Choice(["never", "auto", "operator"]), default="never", show_default=True,
+              help="live: may a stimulator arm (auto: when its gate opens; operator: when told, e.g. "
+                   "`rehabflow arm`)")
+@click.option("--shadow", is_flag=True, help="live: every actuator disarmed; what it would send is recorded")
 @click.option("--change", "changes", multiple=True, metavar="T:BLOCK.PARAM=VALUE")
 @click.option("--report", type=click.Path(), metavar="FILE.json", help="write the node's counters and events when it ends")
 @zenoh_options
@@ -35,7 +39,7 @@ from .options import graph_options, observer_options, parse_speed, tls_options, 
 @click.option("--managed", is_flag=True, hidden=True)
 @click.option("--parent", type=int, hidden=True)
 def node(graph, node_name, session, connect, listen, mode, connect_timeout, duration, frame, set_args,
-         profile, speed, changes, report, tls_root_ca, tls_certificate, tls_key, tls_mtls,
+         profile, speed, arming, shadow, changes, report, tls_root_ca, tls_certificate, tls_key, tls_mtls,
          tls_no_verify_name, samples, wait_for, managed, parent):
     if parent is not None:
         from ..transport.launcher import die_with_parent
@@ -43,7 +47,8 @@ def node(graph, node_name, session, connect, listen, mode, connect_timeout, dura
     from ..transport.standalone import run_node
     done = run_node(graph, node_name, session=session, connect=connect, listen=listen, mode=mode,
                     connect_timeout=connect_timeout, duration=duration, frame=frame, set_args=set_args,
-                    profile=profile, speed=parse_speed(speed), changes=changes, samples=samples,
+                    profile=profile, speed=parse_speed(speed), arming=arming, shadow=shadow,
+                    changes=changes, samples=samples,
                     wait_for=wait_for, managed=managed,
                     tls=tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name),
                     announce=None if managed else lambda text: click.echo(text, err=True))
@@ -98,3 +103,24 @@ def tap(signal, session, connect, mode, frames, seconds, interval, values, tls_r
     tls = tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name)
     run_tap(signal, session, connect, frames=frames, seconds=seconds, interval=interval, values=values,
             tls=tls, mode=mode, echo=lambda t, file=None: click.echo(t, err=file is sys.stderr))
+
+
+@cli.command(help="Emergency stop: every stimulator of a running session stops at once (the run "
+                   "ends with the actuators safe).")
+@observer_options
+@click.option("--reason", default="", help="said in the session's journal and the recording")
+def estop(session, connect, mode, reason, tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name):
+    from ..transport.observe import send_control
+    tls = tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name)
+    send_control("estop", session, connect, tls=tls, mode=mode, reason=reason,
+                 echo=lambda t, file=None: click.echo(t, err=file is sys.stderr))
+
+
+@cli.command(help="Arm the stimulators of a running session that wait for the operator (a live run "
+                   "without --arm): stimulation may start once each one's arming gate is open.")
+@observer_options
+def arm(session, connect, mode, tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name):
+    from ..transport.observe import send_control
+    tls = tls_options(tls_root_ca, tls_certificate, tls_key, tls_mtls, tls_no_verify_name)
+    send_control("arm", session, connect, tls=tls, mode=mode,
+                 echo=lambda t, file=None: click.echo(t, err=file is sys.stderr))

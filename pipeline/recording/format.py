@@ -9,6 +9,9 @@ A recording (format RECORDING_FORMAT) is an MCAP file:
   them (as sent on the wire). Channel metadata: block, port, rate, width, dtype. Message
   log_time = wall clock (ns since the epoch), publish_time = sample clock (ns since sample 0),
   sequence = the frame's sequence number (low 32 bits);
+- a channel `rehabflow/<session>/@events` (JSON messages): what the I/O blocks reported — limit
+  hits, arming, device errors — each with its block and sample; a live run's frame timing per node
+  on `@timing/<node>` (frames) and its devices' state on `@devices/<node>` (JSON);
 - a channel `rehabflow/<session>/@params/changes` (JSON messages): parameter changes, each with
   the sample index at which it took effect;
 - metadata "rehabflow.recording" (format version, session id, graph, start time, host,
@@ -40,6 +43,8 @@ SCHEMA_NAME = "rehabflow.Frame"
 SCHEMA_ENCODING = "rehabflow-frame-layout"
 MESSAGE_ENCODING = "rehabflow-frame"
 PARAMS_TOPIC = "@params/changes"
+EVENTS_TOPIC = "@events"          # JSON: what I/O blocks reported (limit hits, arming, device errors)
+DEVICES_TOPIC = "@devices/"       # JSON: a live node's devices' state when it changed
 FRAME_LAYOUT = {
     "header_bytes": HEADER_SIZE, "byte_order": "little", "frame_format": FORMAT_VERSION,
     "fields": [["magic", "4s", "RFfr"], ["version", "u16"], ["flags", "u16"], ["seq", "u64"],

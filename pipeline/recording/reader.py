@@ -18,7 +18,7 @@ from ..changes import ParamChange
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..frames import FrameError, decode, parse_signal_key, parse_timing_key
 from .chunks import Scan, records
-from .format import MESSAGE_ENCODING, PARAMS_TOPIC, RECORDING_FORMAT
+from .format import DEVICES_TOPIC, EVENTS_TOPIC, MESSAGE_ENCODING, PARAMS_TOPIC, RECORDING_FORMAT
 
 
 @dataclass
@@ -71,6 +71,11 @@ class Recording(Mapping):
     #: a live run's frame timing per node: a Signal of rows (start lateness s, TET s, overrun)
     #: indexed by frame (its rate: frames per second)
     timing: dict = field(default_factory=dict)
+    #: what the I/O blocks reported (limit hits, arming, device errors): dicts with kind, block,
+    #: sample, in the order they came
+    events: list = field(default_factory=list)
+    #: a live run's devices' state per node, each time it changed: {"frame": …, "devices": …}
+    devices: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> Signal:
         try:
@@ -158,7 +163,8 @@ def read_recording(path: Path) -> Recording:
             timing[node[1]] = _assemble(f"@timing/{node[1]}", channel, contents.frames.get(cid, []))
     rec = Recording(str(path), info.get("session", ""), info, signals, contents.metadata,
                     contents.attachments, sorted(contents.params, key=lambda c: c.sample),
-                    scan.damaged, "", contents.messages, scan.chunks, timing)
+                    scan.damaged, "", contents.messages, scan.chunks, timing, contents.events,
+                    contents.devices)
     if scan.damaged:
         kept = ", ".join(f"{n}: {s.index[-1] + 1 if len(s.index) else 0} samples"
                          for n, s in list(signals.items())[:4])
@@ -179,6 +185,8 @@ class _Contents:
     attachments: dict = field(default_factory=dict)    # name -> bytes
     frames: dict = field(default_factory=dict)         # channel id -> [Frame]
     params: list = field(default_factory=list)         # ParamChange, in file order
+    events: list = field(default_factory=list)         # the I/O blocks' events (dicts), in file order
+    devices: dict = field(default_factory=dict)        # node -> [its devices' state when it changed]
     messages: int = 0
     bad_frames: int = 0
 
@@ -209,6 +217,11 @@ class _Contents:
         elif channel.topic.endswith(PARAMS_TOPIC):
             body = json.loads(record.data)
             self.params.append(ParamChange(int(body["sample"]), body["block"], body["param"], body["value"]))
+        elif channel.topic.endswith(EVENTS_TOPIC):
+            self.events.append(json.loads(record.data))
+        elif DEVICES_TOPIC in channel.topic:
+            node = channel.topic.rsplit("/", 1)[-1]
+            self.devices.setdefault(node, []).append(json.loads(record.data))
 
 
 def _recording_info(path: Path, contents: _Contents, scan: Scan) -> dict:

@@ -25,8 +25,8 @@ from ..frames import TIMING_COLUMNS, devices_key, encode, signal_key, timing_key
 from ..runtime import Listener
 from ..runtime.ending import Ending
 from ..validation import plain_value, resolved_graph
-from .format import (FRAME_LAYOUT, MESSAGE_ENCODING, PARAMS_TOPIC, PROFILE, RECORDING_FORMAT,
-                     SCHEMA_ENCODING, SCHEMA_NAME, versions)
+from .format import (EVENTS_TOPIC, FRAME_LAYOUT, MESSAGE_ENCODING, PARAMS_TOPIC, PROFILE,
+                     RECORDING_FORMAT, SCHEMA_ENCODING, SCHEMA_NAME, versions)
 
 
 def default_path(graph_name: str, folder: str | Path = "recordings") -> Path:
@@ -75,6 +75,7 @@ class Recorder(Listener):
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=codec)
         self._channels: dict = {}
         self._timing_channels: dict = {}     # node -> channel of its frame timing
+        self._events_channel = None          # the I/O blocks' events (registered with the first)
         self._device_channels: dict = {}     # node -> channel of its devices' state
         self._devices: dict = {}             # node -> the state last written
         self._pending: dict = {}
@@ -148,6 +149,8 @@ class Recorder(Listener):
                     self._add_param(item[1])
                 elif kind == "timing":
                     self._add_timing(*item[1:])
+                elif kind == "event":
+                    self._add_event(item[1])
                 elif kind == "end":
                     self._finish(item[1])
                     return
@@ -197,6 +200,9 @@ class Recorder(Listener):
     def param_change(self, change: ParamChange) -> None:
         self._send(("param", change))
 
+    def event(self, event: dict) -> None:
+        self._send(("event", dict(event)))
+
     def timing(self, node: str, first_frame: int, rows, devices: dict) -> None:
         self._send(("timing", node, first_frame, np.array(rows, dtype=np.float64), dict(devices)))
 
@@ -221,6 +227,16 @@ class Recorder(Listener):
                 "value": plain_value(change.value)}
         self._writer.add_message(self._params_channel, log_time=time.time_ns(), publish_time=t,
                                  data=json.dumps(body).encode(), sequence=0)
+
+    def _add_event(self, event: dict) -> None:
+        if self._events_channel is None:
+            self._events_channel = self._writer.register_channel(
+                topic=f"rehabflow/{self.session_id}/{EVENTS_TOPIC}", message_encoding="json",
+                schema_id=0, metadata={})
+        sample = int(event.get("sample", 0))
+        self._writer.add_message(self._events_channel, log_time=time.time_ns(),
+                                 publish_time=int(round(sample / self.model.base_rate * 1e9)),
+                                 data=json.dumps(event, default=str).encode(), sequence=0)
 
     def _add_timing(self, node: str, first_frame: int, rows: np.ndarray, devices: dict) -> None:
         """A node's frame timing, on its own channel (registered when its first rows come), and

@@ -32,6 +32,10 @@ class Listener:
         """Called once at the end, however the run ended (result.ending says how; its signals
         and samples hold what was computed until then)."""
 
+    def event(self, event: dict) -> None:
+        """Something an I/O block reported (a limit hit, arming, a device error): a JSON-able
+        dict with at least "kind", "block" and "sample" (the base-rate sample it happened at)."""
+
     def timing(self, node: str, first_frame: int, rows: np.ndarray, devices: dict) -> None:
         """A live run's frame timing of one node: rows (frames × 4, pipeline.frames.TIMING_COLUMNS:
         start lateness [s], task execution time [s], overrun 0/1, inputs missed) for frames

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..block import ParamError, ParamTypeError
+from ..block import ParamError, ParamTypeError, RunContext
 from ..compiler import Kernel, NodePlan
 from ..errors import Loc, UserError, did_you_mean, one_of
 from .schedule import ticks
@@ -61,9 +61,24 @@ class Node:
         #: inputs that another node produces (the transport, or the session, fills them)
         self.remote_inputs = [p for p in plan.inputs if p.signal[0] not in local]
 
-    def open(self) -> None:
+    def open(self, run: RunContext | None = None) -> None:
+        """Open every I/O block, telling it about the run (RunContext)."""
         for info in self.plan.io_blocks:
+            if run is not None:
+                info.ctx.run = run
             self._io_call(info, info.inst.open, info.ctx)
+
+    def warm_up(self) -> None:
+        """Run the kernel once over a frame of the real shapes and put its memory back: every
+        piece of compiled code has run before anything is armed, and nothing of the run changes
+        (I/O blocks are not called: no device sees this frame)."""
+        saved = self.M.copy()
+        try:
+            self._kernel(0, self.plan.max_frame)
+        except Exception as exc:           # a block that fails on the real shapes fails here
+            raise self.failure(exc) from exc
+        finally:
+            self.M[:] = saved
 
     def close(self) -> None:
         """However the run ended: every I/O block to its safe state (actuators first), then

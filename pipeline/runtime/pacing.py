@@ -124,7 +124,10 @@ class LiveOptions:
     a node waits for a missing input (None: one frame's duration, at least 2 ms); missing: "hold"
     repeats the input's last received sample, "zeros" feeds zeros; reconnect: seconds a live
     session keeps running without a lost node (its inputs replaced by the policy) before it
-    stops; 0 stops at once.
+    stops; 0 stops at once. arming: whether an actuator that needs arming (a stimulator) may
+    arm — never (`--shadow`, or no terminal to ask), auto (`--arm`: when its gate opens),
+    operator (when the operator says so); shadow: `--shadow`, every actuator disarmed (it
+    drives nothing and records, per update, what it would have sent).
     """
 
     speed: float | None = None
@@ -133,6 +136,8 @@ class LiveOptions:
     reconnect: float = 0.0
     overrun: str = "warn"
     priority: str = "auto"
+    arming: str = "never"       # may an actuator that needs arming arm: never | auto | operator
+    shadow: bool = False        # every actuator disarmed: it records what it would have sent
 
     @property
     def live(self) -> bool:

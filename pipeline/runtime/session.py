@@ -3,11 +3,13 @@
 """
 from __future__ import annotations
 
+import queue
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..block import RunContext
 from ..changes import ParamChange
 from ..compiler import load_kernel, plan_node
 from ..errors import Loc, UserError, did_you_mean, one_of
@@ -80,14 +82,18 @@ class Session:
             node.reset()
 
     def run(self, samples: int, listeners=(), keep: bool = True, changes=(),
-            live: LiveOptions | None = None, start_at: float | None = None, warn=None) -> Result:
+            live: LiveOptions | None = None, start_at: float | None = None, warn=None,
+            run: RunContext | None = None) -> Result:
         """Run base-rate samples 0 … samples-1.
 
         listeners see every tapped frame; keep=True also collects them into Result.signals.
         changes: ParamChange values applied exactly at their sample (frames are split there).
         live: a live run, paced at live.speed × real time by the monotonic clock from start_at
         (monotonic seconds; None: when everything is open), with its overrun policy; warn(text)
-        hears of overruns (None: a simulation, as fast as possible).
+        hears of overruns (None: a simulation, as fast as possible). run: what the I/O blocks
+        are told about the run (pipeline.block.RunContext: its arming, its emergency stop; made
+        here when not given); before a live run's first frame every kernel runs once on its real
+        shapes (Node.warm_up).
         However the run ends, the I/O blocks go to their safe state and close first, then every
         listener ends with the result so far and its Ending (the exception is raised again).
         """
@@ -101,6 +107,9 @@ class Session:
         if live is not None and live.live:
             pacer = Pacer(self.model.base_rate, live.speed, self.frame, live.overrun, warn)
         delivery = _Delivery(self, listeners, pacer is not None)
+        run = run or RunContext(arming=live.arming if live is not None else "never",
+                                shadow=live is not None and live.shadow)
+        run.live, run.emit = pacer is not None, delivery.emit
         for listener in listeners:
             listener.begin(self)
         ending = Ending("failed", "the run did not start")
@@ -108,7 +117,10 @@ class Session:
             for node in self.nodes.values():
                 if pacer is not None:
                     node.live_check()
-                node.open()
+                node.open(run)
+            if pacer is not None:
+                for node in self.nodes.values():
+                    node.warm_up()
             with pacing_priority(live.priority if pacer is not None else "normal") as (spin, _):
                 if pacer is not None:
                     pacer.spin = spin
@@ -217,6 +229,11 @@ class _Delivery:
         self.held = {sig: [] for sig, _, _ in self.per_frame}
         self.timing = _TimingBatch(listeners, list(session.nodes.values())) if live else None
         self.batch_start = 0          # the first base sample not yet delivered
+        self.events: queue.SimpleQueue = queue.SimpleQueue()    # I/O blocks' events, any thread
+
+    def emit(self, kind: str, **fields) -> None:
+        """An I/O block's event (RunContext.emit): delivered with the next batch."""
+        self.events.put({"kind": kind, **fields})
 
     def hold(self, k0: int, done: int) -> None:
         """Keep this frame's rows of the per-frame taps (the next frame overwrites them)."""
@@ -241,6 +258,10 @@ class _Delivery:
                 listener.frame(first, end - first, frames)
         if self.timing is not None:
             self.timing.flush()
+        while not self.events.empty():
+            event = self.events.get_nowait()
+            for listener in self.listeners:
+                listener.event(event)
 
 
 class _TimingBatch:

@@ -191,6 +191,9 @@ class Collector(Participant):
     def on_event(self, member, body) -> None:
         if body.get("kind") == "failed":
             self.failures.append((member.name, body.get("message", "?")))
+        elif body.get("kind") == "block" and isinstance(body.get("event"), dict):
+            for listener in self.timing_listeners:      # an I/O block's event: recorded, shown
+                listener.event(body["event"])
 
     # ------------------------------------------------------------------ the end
     def collect(self) -> Stop:

@@ -15,6 +15,7 @@ can be handled after a progress message sent later.
 from __future__ import annotations
 
 import json
+import threading
 import time
 
 from . import keys
@@ -41,6 +42,8 @@ class Control:
         self.stop_at: int | None = None      # the session ends at this sample (stop_simulation)
         self.stop_now: Stop | None = None    # the session ends after the current window
         self.go_at: float | None = None      # monotonic: live, the leader's go; else this member's start
+        self.estop = threading.Event()       # an emergency stop was called (@control/estop)
+        self.operator_armed = threading.Event()    # the operator said arm (@control/arm)
         self.completed = 0                   # windows completed (what flush_progress announces)
         self._progress_sent = 0              # what it last told the others
         self._stop_noted: int | None = None  # the lowest stop sample of a stop message noted
@@ -121,6 +124,12 @@ class Control:
             return
         if what == "stop":
             self._on_stop(body)
+        elif what == "estop":        # stimulation stops at once (the actuators watch this)
+            self.estop.set()
+            self._journal.note(f"emergency stop by {body.get('by', '?')}: {body.get('reason', '')}")
+        elif what == "arm":
+            self.operator_armed.set()
+            self._journal.note(f"the operator armed the actuators ({body.get('by', '?')})", loud=False)
 
     def _on_stop(self, body: dict) -> None:
         sample = body.get("sample")

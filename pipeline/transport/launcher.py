@@ -67,7 +67,7 @@ class Launcher:
     def __init__(self, model, *, graph: str, samples: int, taps=(), recorder=None, speed=None,
                  changes=(), change_texts=(), set_args=(), profile=None, frame_option=None,
                  threads: bool = False, session: str | None = None, live: LiveOptions | None = None,
-                 log=None, listeners=()):
+                 log=None, listeners=(), controls=None):
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
@@ -79,8 +79,10 @@ class Launcher:
         self.taps = list(taps)
         self.recorder = recorder
         self.listeners = list(listeners)     # more listeners of a live run's timing (a display)
+        self.controls = controls             # a RunContext whose arm / estop the operator sets
         self.threads = threads
         self.argv_common = _common_args(graph, samples, frame_option, set_args, profile, change_texts, speed)
+        self.argv_common += ["--arming", live.arming] + (["--shadow"] if live.shadow else [])
         self.startup = {"compile_seconds": 0.0, "cached": True}
         self.children: dict = {}       # node -> Popen (processes) or Thread
         self.outcomes: dict = {}       # node -> Stop (threads)
@@ -105,6 +107,10 @@ class Launcher:
                                    log=lambda text: self._log(text), managed=True)
         for listener in self.listeners:
             listener.begin(self)
+        if self.controls is not None:
+            for what, event in (("estop", self.controls.estop), ("arm", self.controls.operator_armed)):
+                threading.Thread(target=self._relay, args=(what, event), daemon=True,
+                                 name=f"rehabflow-{what}").start()
         self.collector.open()
         self.collector.declare()
         if self.recorder is not None:
@@ -129,6 +135,13 @@ class Launcher:
             info = member.info
             self.startup["compile_seconds"] += float(info.get("compile_seconds", 0.0))
             self.startup["cached"] &= bool(info.get("cached", True))
+
+    def _relay(self, what: str, event) -> None:
+        """The operator's arm or emergency stop, to every node the moment it is given."""
+        event.wait()
+        collector = self.collector
+        if collector is not None and collector.connection.is_open:
+            collector.connection.publish_control(what, reason="the operator")
 
     def _start_node(self, name, listen, connect, wait_for) -> None:
         if self.threads:

@@ -52,6 +52,7 @@ import zenoh
 from ..compiler import load_kernel, plan_node
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
+from ..block import RunContext
 from ..runtime import Node, RunFailure, ticks
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
@@ -164,7 +165,13 @@ class NodeRunner(Participant):
                     self.node.check_param(change.block, change.param, change.value)
                 if self.plan.live.live:
                     self.node.live_check()       # before anything of the world is opened
-                self.node.open()
+                self.node.open(RunContext(live=self.plan.live.live, session=self.session_id,
+                                          arming=self.plan.live.arming, shadow=self.plan.live.shadow,
+                                          emit=self._emit,
+                                          operator_armed=self.control.operator_armed,
+                                          estop=self.control.estop))
+                if self.plan.live.live:
+                    self.node.warm_up()          # every kernel has run once before anything arms
             except Exception as exc:
                 raise _failure(self.name, exc) from exc
             self.declare()
@@ -215,6 +222,10 @@ class NodeRunner(Participant):
         self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()
         return outcome
+
+    def _emit(self, kind: str, **fields) -> None:
+        """An I/O block's event (RunContext.emit): to the session (the collector records it)."""
+        self.connection.publish_event("block", event={"kind": kind, "node": self.name, **fields})
 
     def close_node(self) -> None:
         if self.node is not None:

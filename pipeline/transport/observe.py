@@ -314,3 +314,22 @@ def router(listen=(), connect=(), tls=None, echo=print, ready=None) -> int:
             signal.signal(signum, handler)
         zenoh_session.close()
     return 0
+
+
+# ------------------------------------------------------------------- the operator's controls
+def send_control(what: str, session=None, endpoints=(), tls=None, mode="peer", reason="", echo=print) -> int:
+    """`rehabflow estop` / `rehabflow arm`: the control message to every member of a session
+    (estop: every stimulator stops at once; arm: a stimulator waiting for the operator arms)."""
+    zenoh_session, session_id, _ = connect(session, endpoints, mode=mode, tls=tls,
+                                           note=lambda text: echo(text, file=sys.stderr))
+    try:
+        if not alive_tokens(zenoh_session, session_id):
+            raise UserError(f"session {session_id}: no node is alive", hint="is the session still running?")
+        body = {"by": "observer:cli", "reason": reason or f"rehabflow {what}"}
+        zenoh_session.put(keys.control_key(session_id, what), json.dumps(body).encode(),
+                          congestion_control=zenoh.CongestionControl.BLOCK)
+        time.sleep(0.05)             # what was put leaves before the session closes
+    finally:
+        zenoh_session.close()
+    echo(f"{what} sent to session {session_id}")
+    return 0

@@ -81,7 +81,7 @@ class RunPlan:
             "changes": [[change.sample, change.block, change.param, repr(change.value)]
                         for change in self.changes],
             "live": [self.live.speed, self.live.deadline, self.live.missing, self.live.reconnect,
-                     self.live.overrun, self.live.priority],
+                     self.live.overrun, self.live.priority, self.live.arming, self.live.shadow],
         }
         text = json.dumps(body, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:12]

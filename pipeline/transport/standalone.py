@@ -8,12 +8,14 @@ its own unless it is managed by a launcher or uses TLS), writes the session file
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UserError, did_you_mean, one_of
+from ..signals import SignalWatch
 from ..validation import load_model, parse_change
 from . import sessions
 from .config import free_port
@@ -46,7 +48,8 @@ class NodeRun:
 def run_node(graph, node_name: str, *, session: str | None = None, connect=(), listen=(),
              mode: str = "peer", connect_timeout: float = 30.0, duration: float | None = None,
              frame: int | None = None, set_args=(), profile: str | None = None,
-             speed: float | None = None, changes=(), samples: int | None = None, wait_for=(),
+             speed: float | None = None, arming: str = "never", shadow: bool = False, changes=(),
+             samples: int | None = None, wait_for=(),
              managed: bool = False, tls=None, announce=None) -> NodeRun:
     """Run node `node_name` of `graph` in session `session` (default: the graph's name).
 
@@ -66,7 +69,7 @@ def run_node(graph, node_name: str, *, session: str | None = None, connect=(), l
         raise UserError(f"--session {session!r}: not a session id", allowed="letters, digits, _ . - (≤ 64)")
     plan = RunPlan(model, session, int(frame or model.frame), samples,
                    [parse_change(text, model) for text in changes],
-                   LiveOptions.from_graph(model.flat.live, speed))
+                   dataclasses.replace(LiveOptions.from_graph(model.flat.live, speed), arming=arming, shadow=shadow))
     listen = list(listen)
     if mode == "peer" and not managed and tls is None:   # for `tap` and `status` on this machine
         listen.append(f"tcp/127.0.0.1:{free_port()}")      # (with TLS, no plain-text listener)
@@ -80,7 +83,8 @@ def run_node(graph, node_name: str, *, session: str | None = None, connect=(), l
             announce(f"node {node_name} of {model.name} (graph hash {plan.hash}), session {session}: "
                      f"listening on {', '.join(listen) or 'nothing'}"
                      + (f", connecting to {', '.join(connect)}" if connect else ""))
-        outcome = runner.run()
+        with SignalWatch(runner.control.estop):     # Ctrl-C or SIGTERM: actuators stop at once
+            outcome = runner.run()
     finally:
         sessions.remove(path)
     return NodeRun(outcome, runner, listen)

@@ -132,7 +132,7 @@ def run_then_signal(tmp_path, signum, *extra) -> tuple:
 @pytest.mark.parametrize("signum, status, outcome", [(signal.SIGTERM, 143, "terminated"),
                                                      (signal.SIGINT, 130, "interrupted")])
 def test_a_signal_ends_a_recording_run_with_its_end_record(tmp_path, signum, status, outcome):
-    code, err, rec = run_then_signal(tmp_path, signum)
+    code, err, rec = run_then_signal(tmp_path, signum, "--in-process")
     assert code == status, err
     assert not rec.truncated
     end = rec.metadata["rehabflow.end"]
