@@ -1,0 +1,102 @@
+"""The stimulation safety envelope, limit by limit, against values worked out by hand; and the
+declarations it refuses (incomplete, inconsistent, beyond the Rehastim2's own ranges)."""
+import math
+
+import pytest
+
+from blocks.stimulation.safety_envelope import (REHASTIM2, ChannelLimits, Envelope, EnvelopeError,
+                                                declared_envelope)
+
+LIMITS = {"max_current": 15.0, "max_pulse_width": 350.0, "frequency": [10, 40], "max_charge": 4.2,
+          "max_step": 3.0, "max_on": 1.0}
+
+
+def envelope(policy="clamp", **override) -> Envelope:
+    return Envelope(declared_envelope({**LIMITS, **override}, [1, 2]), policy, frequency=20.0)
+
+
+def send(env, c1, c2=0.0, w1=300.0, w2=300.0):
+    currents, widths, hits = env.apply({1: c1, 2: c2}, {1: w1, 2: w2})
+    return currents, widths, [(h.channel, h.limit, h.sent) for h in hits]
+
+
+def test_inside_the_envelope_nothing_changes():
+    env = envelope()
+    for current in (0.0, 3.0, 6.0, 9.0):          # steps of 3 mA: within max_step
+        currents, widths, hits = send(env, current, w1=300.0)
+        assert currents[1] == current and widths[1] == 300.0 and hits == []
+
+
+def test_clamp_brings_each_limit_inside_and_reports_it():
+    env = envelope(max_step=100.0)
+    # 20 mA > 15 mA: clamped to 15; at 300 µs that is 4.5 µC > 4.2 µC: the current drops to 14 mA
+    currents, widths, hits = send(env, 20.0, w1=300.0)
+    assert currents[1] == pytest.approx(14.0) and widths[1] == 300.0
+    assert hits == [(1, "max_current", 15.0), (1, "max_charge", pytest.approx(14.0))]
+    # 400 µs > 350 µs: clamped; 10 mA × 350 µs = 3.5 µC is inside the charge limit
+    currents, widths, hits = send(env, 10.0, w1=400.0)
+    assert (currents[1], widths[1]) == (10.0, 350.0) and hits == [(1, "max_pulse_width", 350.0)]
+
+
+def test_refuse_sends_zero_for_that_channel_only():
+    env = envelope("refuse", max_step=100.0)
+    currents, widths, hits = send(env, 20.0, c2=5.0)
+    assert currents == {1: 0.0, 2: 5.0}
+    assert hits == [(1, "max_current", 0.0)]
+
+
+def test_the_step_limit_ramps_under_clamp_and_holds_under_refuse():
+    ramp = envelope()
+    assert [send(ramp, 12.0)[0][1] for _ in range(5)] == [3.0, 6.0, 9.0, 12.0, 12.0]
+    hold = envelope("refuse")
+    assert [send(hold, 12.0)[0][1] for _ in range(3)] == [0.0, 0.0, 0.0]
+    assert send(hold, 2.0)[0][1] == 2.0                      # within 3 mA of the last sent: accepted
+
+
+def test_nan_and_infinity_are_refused_whatever_the_policy():
+    for policy in ("clamp", "refuse"):
+        env = envelope(policy)
+        send(env, 3.0)
+        currents, widths, hits = send(env, math.nan, c2=math.inf)
+        assert currents == {1: 0.0, 2: 0.0} and widths == {1: 0.0, 2: 0.0}
+        assert [h[:2] for h in hits] == [(1, "not a number"), (2, "not a number")]
+
+
+def test_a_channel_on_longer_than_max_on_is_forced_off_until_released():
+    env = envelope(max_on=1.0)                    # 1 s at 20 Hz: 20 updates
+    sent = [send(env, 3.0)[0][1] for _ in range(25)]
+    assert sent[:20] == [3.0] * 20 and sent[20:] == [0.0] * 5
+    assert send(env, 0.0)[0][1] == 0.0             # released
+    assert send(env, 3.0)[0][1] == 3.0             # and may stimulate again
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"max_current": 200.0}, "channel 1: max_current 200 mA is beyond what the device can deliver"),
+    ({"max_pulse_width": 600.0}, "channel 1: max_pulse_width 600 µs is beyond what the device can deliver"),
+    ({"frequency": [0.5, 20]}, "channel 1: frequency 0.5–20 Hz is beyond what the device can deliver"),
+    ({"max_charge": 70.0}, "channel 1: max_charge 70 µC is beyond what the device can deliver"),
+    ({"max_step": -1.0}, "channel 1: max_step must be a positive number, got -1.0"),
+    ({"frequency": [30, 20]}, "channel 1: frequency must be [lowest, highest] in Hz, got [30, 20]"),
+    ({"max_amps": 1.0}, "channel 1: unknown limit 'max_amps'"),
+])
+def test_bad_declarations_name_the_limit_and_the_channel(override, message):
+    with pytest.raises(EnvelopeError) as caught:
+        declared_envelope({**LIMITS, **override}, [1, 2])
+    assert caught.value.message == message
+
+
+def test_a_missing_limit_and_a_missing_envelope():
+    with pytest.raises(EnvelopeError, match="channel 2: the envelope has no max_on"):
+        declared_envelope({**{k: v for k, v in LIMITS.items() if k != "max_on"},
+                           "channels": {1: {"max_on": 2.0}}}, [1, 2])
+    with pytest.raises(EnvelopeError, match="needs a safety envelope"):
+        declared_envelope({}, [1])
+
+
+def test_per_channel_overrides_and_the_frequency_check():
+    limits = declared_envelope({**LIMITS, "channels": {2: {"max_current": 8.0}}}, [1, 2])
+    assert limits[1].max_current == 15.0 and limits[2].max_current == 8.0
+    assert REHASTIM2.charge == 65.0
+    with pytest.raises(EnvelopeError, match="the stimulation frequency 50 Hz is outside its envelope 10–40 Hz"):
+        Envelope(limits, "clamp", frequency=50.0)
+    assert isinstance(limits[1], ChannelLimits)
