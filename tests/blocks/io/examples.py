@@ -1,5 +1,7 @@
 """Examples of the I/O blocks for the frame-invariance property test (tests/blocks/
-test_every_block.py). recorded_signal plays a small recording made here, in a temporary folder."""
+test_every_block.py). recorded_signal plays a small recording made here, in a temporary folder.
+lsl_in and lsl_out run their simulated backends here (no network); their LSL backends are tested
+with real streams inside a network namespace (tests/blocks/io/test_lsl_streams.py)."""
 import tempfile
 from pathlib import Path
 
@@ -33,4 +35,11 @@ EXAMPLES = {
                              rate=1000.0, samples=N),
                         dict(params={"recording": RECORDING, "signals": {"out": "slow.out"}},
                              rate=1000.0, block_rate=250.0, samples=N)],
+    "lsl_in": [dict(params={"backend": "simulated", "channels": 3, "select": [3, 1], "seed": 5,
+                            "level": 2.0}, rate=1000.0, samples=N),
+               dict(params={"backend": "simulated", "channels": 2, "seed": 1},
+                    rate=1000.0, block_rate=250.0, samples=N)],
+    "lsl_out": [dict(params={"backend": "simulated", "name": "alpha", "inputs": 2},
+                     inputs={"in1": np.sin(k / 5.0), "in2": np.c_[k, -k].astype(float)},
+                     rate=1000.0, samples=N)],
 }
