@@ -127,7 +127,8 @@ def config_in_effect() -> str:
         return f"your LSLAPICFG ({_users_file})"
     if _in_effect is None:
         return "not loaded yet"
-    return f"rehabflow's confined configuration (session {_in_effect[0]!r}, {_in_effect[1]})"
+    return (f"rehabflow's confined configuration (session {_in_effect[0]!r}, {_in_effect[1]}): "
+            "streams of this machine only; set LSLAPICFG to your own file to reach other hosts")
 
 
 def _write_config(session: str) -> str:
