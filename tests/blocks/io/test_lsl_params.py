@@ -1,6 +1,7 @@
 """lsl_in and lsl_out parameters refused at load time, with no network (nothing here loads
 pylsl); and the configuration rehabflow writes for liblsl."""
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -66,3 +67,13 @@ def test_validating_an_lsl_graph_loads_no_lsl():
     """Validation (and `rehabflow blocks show`) never load liblsl: only open() does."""
     load_model(lsl_in(name="amp", channels=2))
     assert "pylsl" not in sys.modules
+
+
+def test_the_readme_example_graph_validates(tmp_path):
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Lab Streaming Layer"):]
+    example = section[section.index("```yaml\n") + 8:section.index("```\n", section.index("```yaml"))]
+    path = tmp_path / "lsl_envelope.yaml"
+    path.write_text(example, encoding="utf-8")
+    model = load_model(str(path))
+    assert model.blocks["amp"].out_widths["out"] == 2
