@@ -209,6 +209,29 @@ def test_a_lost_stream_stops_the_run_when_the_policy_says_so(lab, tmp_path):
     assert "on_lost: continue" in done.stderr
 
 
+def test_a_lost_stream_with_a_source_id_is_taken_again_when_it_comes_back(lab, tmp_path):
+    """The amplifier's program is restarted: liblsl reconnects the inlet by source_id, and the
+    block delivers the new outlet's samples (paced run: a lost stream is not waited for)."""
+    first, _ = start_outlet(lab, tmp_path, "amp", samples=1000, wait_for_consumer=True,
+                            source_id="amp-1")
+    graph = graph_file(tmp_path, {"emg": {"type": "lsl_in", "name": "amp", "channels": 3,
+                                          "deadline": 0, "lost_after": 0.3, "on_lost": "continue"}})
+    out, status = tmp_path / "signals.npz", tmp_path / "status.json"
+    run = lab.start(*PROGRAMS, "run", graph, "--samples=6000", f"--out={out}", f"--status={status}",
+                    "--speed=1")
+    assert first.wait(timeout=120) == 0
+    _, pushed = start_outlet(lab, tmp_path, "amp", source_id="amp-1", seed=5)   # other values
+    _, stderr = run.communicate(timeout=240)
+    assert run.returncode == 0, stderr
+    emg = json.loads(status.read_text())["blocks"]["emg"]
+    assert emg["losses"] == 1 and emg["received"] > 1000, emg
+    assert " lost at sample " in stderr and "is back" in stderr
+    tail = dict(np.load(out))["emg.out"][-100:]     # the last rows: the second outlet's samples
+    index = tail[:, 0].astype(int)                  # (each a real one, held or not), in order
+    assert np.all(np.diff(index) >= 0)
+    assert tail.tobytes() == pushed[index].astype(np.float64).tobytes()
+
+
 # ------------------------------------------------------- a source whose clock is fast or slow
 def test_a_source_that_runs_fast_has_its_surplus_dropped_and_counted(lab, tmp_path):
     start_outlet(lab, tmp_path, "amp", speed=1.25, wait_for_consumer=True)
