@@ -1,21 +1,13 @@
 """lsl_in: a Lab Streaming Layer stream into the graph, at the block's rate."""
 from __future__ import annotations
 
-import math
-import sys
-import time
-
 import numpy as np
 
 from pipeline.block import IOBlock, Out, Param, ParamError
-from pipeline.errors import UserError
 
 from . import lsl_config
-from .lsl_resolve import channel_indices, check_stream, describe, find_stream
-from .stream_buffer import StreamBuffer
+from .lsl_inlet import LATE, ON_LOST, InletReader
 
-LATE = ("hold", "zeros")
-ON_LOST = ("stop", "continue")
 #: the quote that would end a value early in liblsl's XPath query
 QUOTE = "'"
 
@@ -78,10 +70,6 @@ class LslIn(IOBlock):
     outputs = (Out("out", doc="the stream's samples (width: len(select), else channels), in its units"),)
     sample_time = "the base rate, or rate: (the stream's nominal rate must equal it)"
 
-    @classmethod
-    def implementation(cls, params):
-        return SimulatedLslIn if params.backend == "simulated" else cls
-
     def output_widths(self, in_widths):
         select = self.p.select
         return {"out": len(select) if isinstance(select, list) and select else self.p.channels}
@@ -105,144 +93,47 @@ class LslIn(IOBlock):
             raise ParamError("backend", "pylsl is not installed", f"{lsl_config.EXTRA_HINT}, "
                              "or backend: simulated")
 
-    # -- the LSL backend --
     def open(self, ctx):
         self.ctx = ctx
         self.ratio = int(round(ctx.base_rate / ctx.fs))
-        self.inlet = None
-        self.state = "resolving"
-        self.received = self.missing = self.dropped = self.skipped = self.losses = 0
-        self.started = False
-        pylsl = lsl_config.pylsl(self.p.session_id, self.name)
-        self.lost_error = pylsl.util.LostError
-        info = find_stream(pylsl, name=self.p.name, stream_type=self.p.stream_type,
-                           source_id=self.p.source_id, timeout=self.p.resolve_timeout,
-                           block=self.name, where=lsl_config.config_in_effect())
-        check_stream(info, rate=ctx.fs, channels=self.p.channels, block=self.name)
-        self.stream = describe(info)
-        # the inlet keeps what the block may still take (the backlog) and what a loss holds back
-        buffered = max(1, math.ceil(self.p.max_backlog + self.p.lost_after))
-        self.inlet = pylsl.StreamInlet(info, max_buflen=buffered, recover=True)
-        try:
-            labels = self.inlet.info(timeout=self.p.resolve_timeout).get_channel_labels() or []
-            self.indices = channel_indices(self.p.select, labels, self.p.channels, self.name, self.stream)
-            self.inlet.open_stream(timeout=self.p.resolve_timeout)
-        except pylsl.util.TimeoutError:
-            self.close()
-            raise UserError(f"block '{self.name}': LSL stream {self.stream} was found but did not "
-                            f"answer within {self.p.resolve_timeout:g} s", block=self.name,
-                            hint="is its program still running? resolve_timeout gives it longer") from None
-        except Exception:
-            self.close()
-            raise
-        self.buffer = StreamBuffer(len(self.indices))
-        self.backlog_limit = math.ceil(self.p.max_backlog * ctx.fs)
-        self.last_arrival = time.monotonic()
-        self.state = "streaming"
+        if self.p.backend == "simulated":
+            self.reader = SimulatedStream(self.p, self.output_widths({})["out"])
+        else:
+            self.reader = InletReader(self.p, self.name)
+        self.reader.open(ctx.fs)      # finds and checks the stream: errors before the first frame
 
     def produce(self, k0, n):
         first = -(-k0 // self.ratio)
         rows = -(-(k0 + n) // self.ratio) - first
-        if not rows:
-            return {"out": np.zeros((0, self.buffer.width))}
-        self.next_sample = first          # the block's sample index of the buffer's oldest row
-        self._receive(rows, wait=False)
-        if not self.started:            # start with the newest samples, not those since open()
-            self.skipped = self.buffer.keep_newest(rows)
-            self.started = True
-        if len(self.buffer) < rows and self.p.deadline > 0 and self.state != "lost":
-            self._receive(rows, wait=True)
-        if len(self.buffer) < rows:
-            self._check_lost()
-        out, missing = self.buffer.take(rows, self.p.late)
-        self.missing += missing
-        self.dropped += self.buffer.drop_oldest_beyond(self.backlog_limit)
-        return {"out": out}
-
-    def _receive(self, rows: int, wait: bool) -> None:
-        """Move what has arrived into the buffer; with wait, until it holds `rows` rows or the
-        deadline has passed."""
-        until = time.monotonic() + (self.p.deadline if wait else 0.0)
-        while self.inlet is not None:
-            need = rows - len(self.buffer)
-            timeout = until - time.monotonic() if wait and need > 0 else 0.0
-            try:
-                samples, _ = self.inlet.pull_chunk(timeout=max(timeout, 0.0), min_samples=1,
-                                                   max_samples=max(need, 1024), as_numpy=True)
-            except self.lost_error:
-                samples = None
-            if samples is None:         # liblsl gives up on a source without a source_id
-                self.inlet = None
-                self._lose("liblsl reports its source gone")
-                return
-            if len(samples):
-                self._arrived(samples)
-            elif timeout <= 0.0:
-                return
-
-    def _arrived(self, samples: np.ndarray) -> None:
-        self.buffer.push(samples[:, self.indices])
-        self.received += len(samples)
-        self.last_arrival = time.monotonic()
-        if self.state == "lost":
-            self.state = "streaming"
-            self._report(f"LSL stream {self.stream} is back ({self.missing} samples filled so far)")
-
-    def _check_lost(self) -> None:
-        silent = time.monotonic() - self.last_arrival
-        if self.state != "lost" and silent > self.p.lost_after:
-            self._lose(f"no sample for {silent:.1f} s")
-
-    def _lose(self, why: str) -> None:
-        self.losses += 1
-        self.state = "lost"
-        at = f" at sample {self.next_sample + len(self.buffer)}"
-        if self.p.on_lost == "stop":
-            raise UserError(f"block '{self.name}': LSL stream {self.stream} was lost{at}: {why}",
-                            block=self.name, allowed="on_lost: continue (fill by late) to go on without it")
-        fill = "zeros" if self.p.late == "zeros" else "its last sample, held"
-        self._report(f"LSL stream {self.stream} lost{at}: {why}; going on with {fill}")
-
-    def _report(self, text: str) -> None:
-        print(f"rehabflow: block '{self.name}' (lsl_in): {text}", file=sys.stderr, flush=True)
+        return {"out": self.reader.take(first, rows)}
 
     def status(self):
-        out = {"state": getattr(self, "state", "closed")}
-        if hasattr(self, "buffer"):
-            out.update(stream=self.stream, received=self.received, missing=self.missing,
-                       dropped=self.dropped, skipped=self.skipped, losses=self.losses,
-                       backlog=len(self.buffer))
-        return out
+        return self.reader.status() if getattr(self, "reader", None) else {"state": "closed"}
 
     def close(self):
-        inlet, self.inlet = getattr(self, "inlet", None), None
-        if inlet is not None:
-            inlet.close_stream()
-        if getattr(self, "state", "closed") != "lost":
-            self.state = "closed"
+        if getattr(self, "reader", None) is not None:
+            self.reader.close()
 
 
-class SimulatedLslIn(LslIn):
-    """lsl_in with backend simulated: seeded Gaussian noise instead of a stream, no network."""
+class SimulatedStream:
+    """backend simulated: seeded Gaussian noise instead of a stream, no network."""
 
-    implements = LslIn
-
-    def open(self, ctx):
-        self.ctx = ctx
-        self.ratio = int(round(ctx.base_rate / ctx.fs))
-        self.width = self.output_widths({})["out"]
-        self.generator = np.random.Generator(np.random.PCG64(self.p.seed))
+    def __init__(self, params, width: int):
+        self.level, self.width = params.level, width
+        self.generator = np.random.Generator(np.random.PCG64(params.seed))
         self.samples = 0
 
-    def produce(self, k0, n):
-        rows = -(-(k0 + n) // self.ratio) - -(-k0 // self.ratio)
+    def open(self, rate: float) -> None:
+        pass
+
+    def take(self, first: int, rows: int) -> np.ndarray:
         self.samples += rows
-        return {"out": self.p.level * self.generator.standard_normal((rows, self.width))}
+        return self.level * self.generator.standard_normal((rows, self.width))
 
-    def status(self):
-        return {"state": "simulated", "samples": getattr(self, "samples", 0)}
+    def status(self) -> dict:
+        return {"state": "simulated", "samples": self.samples}
 
-    def close(self):
+    def close(self) -> None:
         pass
 
 

@@ -1,19 +1,12 @@
 """lsl_out: signals of the graph published as a Lab Streaming Layer stream."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from pipeline.block import In, IOBlock, Param, ParamError
-from pipeline.errors import UserError
 
 from . import lsl_config
-
-FORMATS = ("double64", "float32")
-#: how long close() lets liblsl send what it still queues before the outlet goes (destroying an
-#: outlet at once dropped 2500 of a 4000-sample burst here; waiting 50 ms dropped none)
-LINGER_S = 0.5
+from .lsl_outlet import FORMATS, OutletWriter
 
 
 class LslOut(IOBlock):
@@ -31,8 +24,8 @@ class LslOut(IOBlock):
     sample clock, not the jitter of frame releases; in a simulation faster than real time they
     run ahead of local_clock.
     wait_for_consumer > 0: the run starts only once an inlet has connected (a recorder must be
-    listening), else it stops before it starts. close() gives liblsl LINGER_S to deliver what it
-    still queues. backend simulated publishes nothing (no network) and counts the samples.
+    listening), else it stops before it starts. close() gives liblsl half a second to deliver
+    what it still queues. backend simulated publishes nothing (no network), counts the samples.
     """
 
     type = "lsl_out"
@@ -56,10 +49,6 @@ class LslOut(IOBlock):
               doc="wait this long for an inlet before the run (0: do not wait)"),
     )
     inputs = (In("in1", dtype="any", doc="a signal to publish (any width)"),)
-
-    @classmethod
-    def implementation(cls, params):
-        return SimulatedLslOut if params.backend == "simulated" else cls
 
     def ports(self):
         return [In(f"in{i + 1}", dtype="any") for i in range(self.p.inputs)], []
@@ -100,74 +89,44 @@ class LslOut(IOBlock):
             out += [f"in{i + 1}"] if width == 1 else [f"in{i + 1}.{j + 1}" for j in range(width)]
         return out
 
-    # -- the LSL backend --
     def open(self, ctx):
         self.ctx = ctx
         self.ratio = int(round(ctx.base_rate / ctx.fs))
-        self.outlet, self.anchor, self.sent = None, None, 0
-        self.state = "opening"
-        pylsl = lsl_config.pylsl(self.p.session_id, self.name)
-        self.clock = pylsl.local_clock
-        labels = self.channel_labels(ctx)
-        source_id = self.p.source_id or f"rehabflow:{self.name}:{self.p.name}"
-        info = pylsl.StreamInfo(self.p.name, self.p.stream_type, len(labels), ctx.fs,
-                                self.p.channel_format, source_id)
-        info.set_channel_labels(labels)
-        if self.p.units:
-            units = self.p.units if isinstance(self.p.units, list) else [self.p.units] * len(labels)
-            info.set_channel_units(units)
-        info.desc().append_child("acquisition").append_child_value("manufacturer", "rehabflow") \
-            .append_child_value("block", self.name)
-        self.stream = f"{self.p.name!r} ({len(labels)} ch {self.p.channel_format} at {ctx.fs:g} Hz)"
-        self.outlet = pylsl.StreamOutlet(info)
-        wait = self.p.wait_for_consumer
-        if wait > 0 and not self.outlet.wait_for_consumers(wait):
-            self.outlet = None
-            raise UserError(f"block '{self.name}': no LSL inlet connected to stream {self.stream} "
-                            f"within {wait:g} s", block=self.name,
-                            allowed="a consumer (a recorder, a viewer) connected before the run",
-                            hint="start the recorder first, or wait_for_consumer: 0 to run without one")
-        self.state = "publishing"
+        if self.p.backend == "simulated":
+            self.writer = SimulatedOutlet()
+        else:
+            self.writer = OutletWriter(self.p, self.name)
+        self.writer.open(ctx, self.channel_labels(ctx))   # a missing consumer: before the run
 
     def consume(self, k0, n, frames):
         parts = [np.asarray(frames[f"in{i + 1}"]) for i in range(self.p.inputs)]
         rows = len(parts[0])
-        if not rows:
-            return
-        samples = np.concatenate([p.reshape(rows, -1) for p in parts], axis=1)
-        first = -(-k0 // self.ratio)
-        if self.anchor is None:       # sample 0 was due (k0 + n) base samples before now
-            self.anchor = self.clock() - (k0 + n) / self.ctx.base_rate
-        stamps = self.anchor + np.arange(first, first + rows) / self.ctx.fs
-        self.outlet.push_chunk(samples, timestamp=stamps.tolist())
-        self.sent += rows
+        if rows:
+            samples = np.concatenate([part.reshape(rows, -1) for part in parts], axis=1)
+            self.writer.push(k0, n, -(-k0 // self.ratio), samples)
 
     def status(self):
-        out = {"state": getattr(self, "state", "closed"), "sent": getattr(self, "sent", 0)}
-        if getattr(self, "outlet", None) is not None:
-            out.update(stream=self.stream, consumers=self.outlet.have_consumers())
-        return out
+        return self.writer.status() if getattr(self, "writer", None) else {"state": "closed"}
 
     def close(self):
-        outlet, self.outlet = getattr(self, "outlet", None), None
-        if outlet is not None and outlet.have_consumers():
-            time.sleep(LINGER_S)
-        del outlet                    # pylsl destroys the outlet (and its servers) here
-        self.state = "closed"
+        if getattr(self, "writer", None) is not None:
+            self.writer.close()
 
 
-class SimulatedLslOut(LslOut):
-    """lsl_out with backend simulated: counts what it would publish, opens nothing."""
+class SimulatedOutlet:
+    """backend simulated: counts what it would publish, opens nothing."""
 
-    implements = LslOut
-
-    def open(self, ctx):
-        self.ctx = ctx
+    def __init__(self):
         self.sent = 0
-        self.state = "simulated"
 
-    def consume(self, k0, n, frames):
-        self.sent += len(frames["in1"])
+    def open(self, ctx, labels: list[str]) -> None:
+        pass
 
-    def close(self):
+    def push(self, k0: int, n: int, first: int, samples: np.ndarray) -> None:
+        self.sent += len(samples)
+
+    def status(self) -> dict:
+        return {"state": "simulated", "sent": self.sent}
+
+    def close(self) -> None:
         pass
