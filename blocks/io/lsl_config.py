@@ -26,6 +26,7 @@ import sys
 from importlib.util import find_spec
 from pathlib import Path
 
+from pipeline.block import ParamError
 from pipeline.errors import UserError
 from pipeline.paths import cache_dir
 
@@ -116,9 +117,11 @@ def pylsl(session_id: str, block: str):
     return module
 
 
-def pylsl_missing() -> bool:
-    """True when pylsl cannot be imported (checked without loading liblsl)."""
-    return find_spec("pylsl") is None
+def check_installed(backend: str) -> None:
+    """A live run's check, before anything opens: the lsl backend needs pylsl (looked for
+    without loading liblsl)."""
+    if backend == "lsl" and find_spec("pylsl") is None:
+        raise ParamError("backend", "pylsl is not installed", f"{EXTRA_HINT}, or backend: simulated")
 
 
 def config_in_effect() -> str:

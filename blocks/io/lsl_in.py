@@ -3,16 +3,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.block import IOBlock, Out, Param, ParamError
+from pipeline.block import Out, Param, ParamError
 
 from . import lsl_config
+from .backend_block import BackendBlock
 from .lsl_inlet import LATE, ON_LOST, InletReader
 
 #: the quote that would end a value early in liblsl's XPath query
 QUOTE = "'"
 
 
-class LslIn(IOBlock):
+class LslIn(BackendBlock):
     """Takes a live LSL stream (an EMG amplifier, a data glove, another lab tool) into the graph.
 
     y(k) = s(j₀ + k)[select]   the stream's samples in arrival order, the first frame taking
@@ -89,30 +90,22 @@ class LslIn(IOBlock):
                 raise ParamError(param, f"{param} may not contain {QUOTE}", "a name without quotes")
 
     def live_check(self, ctx):
-        if lsl_config.pylsl_missing():
-            raise ParamError("backend", "pylsl is not installed", f"{lsl_config.EXTRA_HINT}, "
-                             "or backend: simulated")
+        lsl_config.check_installed(self.p.backend)
 
     def open(self, ctx):
         self.ctx = ctx
         self.ratio = int(round(ctx.base_rate / ctx.fs))
         if self.p.backend == "simulated":
-            self.reader = SimulatedStream(self.p, self.output_widths({})["out"])
+            self.backend = SimulatedStream(self.p, self.output_widths({})["out"])
         else:
-            self.reader = InletReader(self.p, self.name)
-        self.reader.open(ctx.fs)      # finds and checks the stream: errors before the first frame
+            self.backend = InletReader(self.p, self.name)
+        self.backend.open(ctx.fs)      # finds and checks the stream: errors before the first frame
 
     def produce(self, k0, n):
         first = -(-k0 // self.ratio)
         rows = -(-(k0 + n) // self.ratio) - first
-        return {"out": self.reader.take(first, rows)}
+        return {"out": self.backend.take(first, rows)}
 
-    def status(self):
-        return self.reader.status() if getattr(self, "reader", None) else {"state": "closed"}
-
-    def close(self):
-        if getattr(self, "reader", None) is not None:
-            self.reader.close()
 
 
 class SimulatedStream:

@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.block import In, IOBlock, Param, ParamError
+from pipeline.block import In, Param, ParamError
 
 from . import lsl_config
+from .backend_block import BackendBlock
 from .lsl_outlet import FORMATS, OutletWriter
 
 
-class LslOut(IOBlock):
+class LslOut(BackendBlock):
     """Publishes signals as an LSL stream (outlet) for other lab software (a recorder, a viewer).
 
     stream sample k = [in1(k), …, inN(k)]   the inputs side by side, one channel per element
@@ -75,9 +76,7 @@ class LslOut(IOBlock):
             raise ParamError("name", "an LSL stream needs a name", "name: e.g. rehabflow-alpha")
 
     def live_check(self, ctx):
-        if lsl_config.pylsl_missing():
-            raise ParamError("backend", "pylsl is not installed", f"{lsl_config.EXTRA_HINT}, "
-                             "or backend: simulated")
+        lsl_config.check_installed(self.p.backend)
 
     def channel_labels(self, ctx) -> list[str]:
         """The declared labels, or in1, in2.1, in2.2, … (one-based elements of wide inputs)."""
@@ -93,24 +92,18 @@ class LslOut(IOBlock):
         self.ctx = ctx
         self.ratio = int(round(ctx.base_rate / ctx.fs))
         if self.p.backend == "simulated":
-            self.writer = SimulatedOutlet()
+            self.backend = SimulatedOutlet()
         else:
-            self.writer = OutletWriter(self.p, self.name)
-        self.writer.open(ctx, self.channel_labels(ctx))   # a missing consumer: before the run
+            self.backend = OutletWriter(self.p, self.name)
+        self.backend.open(ctx, self.channel_labels(ctx))   # a missing consumer: before the run
 
     def consume(self, k0, n, frames):
         parts = [np.asarray(frames[f"in{i + 1}"]) for i in range(self.p.inputs)]
         rows = len(parts[0])
         if rows:
             samples = np.concatenate([part.reshape(rows, -1) for part in parts], axis=1)
-            self.writer.push(k0, n, -(-k0 // self.ratio), samples)
+            self.backend.push(k0, n, -(-k0 // self.ratio), samples)
 
-    def status(self):
-        return self.writer.status() if getattr(self, "writer", None) else {"state": "closed"}
-
-    def close(self):
-        if getattr(self, "writer", None) is not None:
-            self.writer.close()
 
 
 class SimulatedOutlet:

@@ -7,6 +7,7 @@ import pytest
 
 from blocks.io import lsl_config
 from pipeline.errors import UserError
+from pipeline.runtime import Session
 from pipeline.validation import load_model
 
 
@@ -77,3 +78,19 @@ def test_the_readme_example_graph_validates(tmp_path):
     path.write_text(example, encoding="utf-8")
     model = load_model(str(path))
     assert model.blocks["amp"].out_widths["out"] == 2
+
+
+def test_a_live_run_without_pylsl_is_refused_before_anything_opens(monkeypatch):
+    monkeypatch.setattr(lsl_config, "find_spec", lambda name: None)      # as if not installed
+    graph = lsl_in(name="amp", channels=2)
+    graph["blocks"]["pub"] = {"type": "lsl_out", "backend": "simulated"}
+    graph["wires"] = ["emg -> pub"]
+    (node,) = Session(load_model(graph)).nodes.values()
+    with pytest.raises(UserError) as err:
+        node.live_check()
+    text = err.value.render()
+    assert "block 'emg' (lsl_in) cannot run live: pylsl is not installed" in text
+    assert "pip install 'rehabflow[lsl]', or backend: simulated" in text
+    graph["blocks"]["emg"]["backend"] = "simulated"                      # needs no pylsl
+    (node,) = Session(load_model(graph)).nodes.values()
+    node.live_check()
