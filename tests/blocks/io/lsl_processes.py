@@ -98,9 +98,10 @@ def inlet(args) -> None:
 
 def run(args) -> None:
     from pipeline.runtime import Session      # here: the outlet and inlet need no engine
+    from pipeline.runtime.pacing import LiveOptions
     from pipeline.validation import load_model
     session = Session(load_model(args.graph))
-    result = session.run(args.samples, speed=args.speed)
+    result = session.run(args.samples, live=LiveOptions(speed=args.speed) if args.speed else None)
     status = {name: state for node in session.nodes.values() for name, state in node.io_status().items()}
     np.savez(args.out, **result.signals)
     with open(args.status, "w", encoding="utf-8") as file:
