@@ -2,6 +2,7 @@ import numpy as np
 
 from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
+from .emg_daq import EmgDaqReader
 from .emg_files import FORMATS, at_rate, read_recording
 
 AFTER_END = ("stop", "zero", "hold", "repeat")
@@ -40,15 +41,19 @@ class EmgSource(Block):
                         than the block's is refused (unless resample: true, which resamples with
                         scipy.signal.resample_poly). After the last sample: stop the run, zeros,
                         hold the last sample, or repeat.
-    The shipped graphs sample EMG at 2 kHz (their base rate). The DAQ backend (hardware issue)
-    will sit behind the same block. Relative file names are relative to the graph file's folder.
+    backend daq:        y(k) = gain · v(k)   the analogue input `channel` of DAQ `device`, read at
+                        the block's rate on the card's range that holds ±full_scale (an I/O
+                        block: blocks/emg/emg_daq.py); daq_backend simulated (the device runs the
+                        lab graph `lab`) or nidaqmx (an NI card, extra 'daq').
+    The shipped graphs sample EMG at 2 kHz (their base rate). Relative file names are relative
+    to the graph file's folder.
     """
 
     type = "emg_source"
     domain = "emg"
     acquisition = True      # the EMG as acquired: a replay plays the recorded samples instead
     params = (
-        Param("backend", "choice", default="synthetic", choices=("synthetic", "file"),
+        Param("backend", "choice", default="synthetic", choices=("synthetic", "file", "daq"),
               doc="where the EMG comes from"),
         Param("file", "string", default="", doc="file backend: the recording (" + ", ".join(FORMATS) + ")"),
         Param("fs", "float", default=0.0, unit="Hz", range="[0, inf)",
@@ -61,8 +66,19 @@ class EmgSource(Block):
         Param("full_scale", "float", default=10.0, unit="V", range="(0, inf)",
               doc="synthetic backend: ADC input range ±FS (NI PCI-6229: ±10 V)"),
         Param("bits", "int", default=16, range="[0, 32]", doc="synthetic backend: ADC resolution (0: none)"),
+        Param("daq_backend", "choice", default="simulated", choices=("simulated", "nidaqmx"),
+              doc="daq backend: the card, simulated or NI-DAQmx"),
+        Param("device", "string", default="Dev1", doc="daq backend: the device (NI MAX name, or any)"),
+        Param("channel", "data", default="ai0", doc="daq backend: the analogue input(s), e.g. ai0"),
+        Param("lab", "string", default="", doc="daq backend, simulated: the lab graph the device runs"),
+        Param("lab_params", "data", default={}, doc="daq backend, simulated: the lab graph's parameters"),
     )
     sample_time = "the base rate, or rate:; the synthetic backend samples its input at its ticks"
+
+    @classmethod
+    def implementation(cls, params):
+        """backend: daq reads a DAQ channel at frame boundaries: an I/O block."""
+        return EmgSourceDaq if params.backend == "daq" else cls
 
     @property
     def from_file(self) -> bool:
@@ -128,3 +144,8 @@ class EmgSource(Block):
                 x = -fs_clip
             y[j] = x
 
+
+class EmgSourceDaq(EmgDaqReader):
+    """emg_source with backend: daq (see EmgSource and blocks/emg/emg_daq.py)."""
+
+    implements = EmgSource
