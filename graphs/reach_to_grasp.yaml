@@ -16,11 +16,27 @@
 # to the PAM (antagonist_split explains why eq. 20 as printed says FES). The subject's arm, the
 # pulleys, the ILC designs and the effort in the grasp phase are the profile's `reach` section;
 # --set reach_trial_length=… / reach_max_trials=… change the session.
+#
+# The hardware boundary (`hardware`, between the ILCs and the arm) is a subsystem chosen by
+# reach_hardware: subsystems/arm_model.yaml (the default) is wires only, the pure simulation;
+# subsystems/arm_daq.yaml puts the valves on a DAQ's analogue outputs and reads the joint angles
+# from its encoders (and the PAM pressures), on a simulated device running the same arm as its
+# lab, or on the lab's NI cards (daq_backend: nidaqmx; README "DAQ hardware"):
+#   rehabflow run graphs/reach_to_grasp.yaml --set reach_hardware=subsystems/arm_daq.yaml
 graph: reach_to_grasp
 rate: 2000            # Hz: the EMG rate; the plant and its ILC run at 1 kHz, the FES at 20 Hz
 frame: 100            # samples per frame (50 ms); results never depend on it
 duration: 150.0       # s: room for max_trials = 15 trials; the run stops at convergence
 profile: subjects/subject1.yaml
+
+params:                         # defaults; a profile or --set overrides them
+  reach_hardware: subsystems/arm_model.yaml   # or subsystems/arm_daq.yaml: the arm on a DAQ
+  daq_backend: simulated        # arm_daq: simulated (the lab graph graphs/lab/reach_arm.yaml), or nidaqmx
+  daq_analog_device: rig        # arm_daq: the analogue card (nidaqmx: e.g. Dev1, the PCI-6229)
+  daq_counter_device: rig       # arm_daq: the encoders' card (nidaqmx: e.g. Dev2, the PCI-6602)
+  daq_counter_clock: ""         # arm_daq, nidaqmx: the encoders' sample clock, e.g. /Dev1/ai/SampleClock
+  daq_latency: 50               # arm_daq: output latency D, samples at 1 kHz (≥ the frame: 50 ms)
+  daq_encoder_lines: 2500       # arm_daq: encoder lines per revolution
 
 blocks:
   seq: {type: trial_sequencer, rate: 1000, trial_length: "${reach_trial_length}",
@@ -66,6 +82,9 @@ blocks:
               stiffness: "${reach.elbow.stiffness}", gravity: linear, gravity_gain: "${reach.elbow.gravity_gain}",
               b_fes: "${reach.elbow.b_fes}", external_reset: level}
 
+  # ---------------------------------------------------------------- the hardware boundary
+  hardware:  {type: "${reach_hardware}", doc: "the plant model's own wires, or the arm on a DAQ"}
+
   # ---------------------------------------------------------------- hand: EMG intent (section 3)
   emg:
     type: subsystems/emg_intent_chain.yaml
@@ -97,29 +116,35 @@ blocks:
 wires:
   # shoulder
   - seq.shoulder -> sh_err.in1
-  - sh_arm.angle -> sh_err.in2
+  - hardware.sh_angle -> sh_err.in2
   - sh_err -> sh_split
-  - sh_split.pam -> sh_ilc_p -> sh_valve.command
+  - sh_split.pam -> sh_ilc_p -> hardware.sh_command
+  - hardware.sh_valve -> sh_valve.command
+  - sh_arm.angle -> hardware.sh_model_angle
   - sh_valve.pressure -> sh_pam.pressure
   - sh_arm.angle -> sh_pam.angle
   - sh_arm.velocity -> sh_pam.velocity
   - sh_pam.torque -> sh_arm.tau_p
   - sh_split.fes -> sh_fes_e -> sh_ilc_f -> sh_muscle.in
   - sh_muscle.out -> sh_hold -> sh_arm.tau_fes
+  - sh_hold -> hardware.sh_fes
   - seq.reset -> sh_valve.reset
   - seq.reset -> sh_muscle.reset
   - seq.reset -> sh_arm.reset
   # elbow
   - seq.elbow -> el_err.in1
-  - el_arm.angle -> el_err.in2
+  - hardware.el_angle -> el_err.in2
   - el_err -> el_split
-  - el_split.pam -> el_ilc_p -> el_valve.command
+  - el_split.pam -> el_ilc_p -> hardware.el_command
+  - hardware.el_valve -> el_valve.command
+  - el_arm.angle -> hardware.el_model_angle
   - el_valve.pressure -> el_pam.pressure
   - el_arm.angle -> el_pam.angle
   - el_arm.velocity -> el_pam.velocity
   - el_pam.torque -> el_arm.tau_p
   - el_split.fes -> el_fes_e -> el_ilc_f -> el_muscle.in
   - el_muscle.out -> el_hold -> el_arm.tau_fes
+  - el_hold -> hardware.el_fes
   - seq.reset -> el_valve.reset
   - seq.reset -> el_muscle.reset
   - seq.reset -> el_arm.reset
