@@ -2,9 +2,13 @@
 test_every_block.py): EXAMPLES = {type: [example, ...]}, each example a dict of params, inputs
 (port → samples × width, or 1-D), rate (base, Hz), block_rate, input_rates and samples.
 Inputs come from seeded generators, so every run sees the same numbers."""
+from pathlib import Path
+
 import numpy as np
 
 FS = 2000.0
+#: a synthetic subject's EMG on a simulated DAQ's ai0 (emg_source's daq backend)
+EMG_LAB = str(Path(__file__).resolve().parents[3] / "graphs" / "lab" / "emg_subject.yaml")
 N = 500
 
 
@@ -38,6 +42,8 @@ EXAMPLES = {
         example({"backend": "synthetic", "gain": 2.0, "full_scale": 1.0, "bits": 8},
                 {"in": noise(1, scale=0.4)}),
         example({"backend": "synthetic", "bits": 0}, {"in": noise(2, 2)}, block_rate=1000.0),
+        example({"backend": "daq", "channel": "ai0", "device": "emg_example", "lab": EMG_LAB,
+                 "full_scale": 1.0, "gain": 2.0}),
     ],
     "emg_synthetic": [
         example({"seed": 5, "activation": [{"rest": 0.05}, {"ramp": 0.05, "to": 1.0}, {"max": 0.1},

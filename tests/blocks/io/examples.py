@@ -1,5 +1,6 @@
 """Examples of the I/O blocks for the frame-invariance property test (tests/blocks/
-test_every_block.py). recorded_signal plays a small recording made here, in a temporary folder."""
+test_every_block.py). recorded_signal plays a small recording made here, in a temporary folder;
+the DAQ blocks run on simulated devices whose lab graphs are in labs/ (no hardware needed)."""
 import tempfile
 from pathlib import Path
 
@@ -24,6 +25,8 @@ def _recording() -> str:
 
 RECORDING = _recording()
 k = np.arange(N)
+LABS = Path(__file__).resolve().parent / "labs"
+SENSORS, LOOP = str(LABS / "sensors.yaml"), str(LABS / "loop.yaml")
 
 EXAMPLES = {
     "console": [dict(params={"inputs": 1, "format": "{k}: {0:.3f}"},
@@ -33,4 +36,17 @@ EXAMPLES = {
                              rate=1000.0, samples=N),
                         dict(params={"recording": RECORDING, "signals": {"out": "slow.out"}},
                              rate=1000.0, block_rate=250.0, samples=N)],
+    "analog_in": [dict(params={"channels": ["ai0", "ai1"], "lab": SENSORS, "input_range": [-5, 5],
+                               "scale": [2.0, -0.5], "offset": 1.0}, rate=1000.0, samples=N),
+                  dict(params={"channels": "ai1", "lab": SENSORS, "calibration": [[0, 0], [10, 600]]},
+                       rate=2000.0, block_rate=500.0, samples=N)],
+    "counter_in": [dict(params={"channels": ["ctr0"], "lab": SENSORS, "pulses_per_rev": 500, "units": "deg",
+                                "initial": 30.0}, rate=1000.0, samples=N),
+                   dict(params={"channels": "ctr0", "lab": SENSORS, "decoding": "x1", "direction": -1.0},
+                        rate=2000.0, block_rate=1000.0, samples=N)],
+    # a sink alone: nothing reads the lab, so any frame is allowed; the loop through the lab is
+    # tests/blocks/io/test_simulated_device.py's
+    "analog_out": [dict(params={"channels": ["ao0"], "lab": LOOP, "latency": 4, "safe": 0.0,
+                                "output_range": [-1, 1], "scale": 0.5},
+                        inputs={"in": np.sin(k / 5.0) * 3.0}, rate=1000.0, samples=N)],
 }
