@@ -24,7 +24,8 @@ outputs: [ai0, ai1, ctr0, ctr1]
 
 blocks:
   trials:    {type: trial_sequencer, rate: 1000, trial_length: "${trial_length}",
-              doc: "the arm back at rest at each trial's start (its reset output only)"}
+              phase_times: [0, 0.001, 0.002, 0.003],
+              doc: "the arm back at rest at each trial's start (only its reset is used: any phases do)"}
   sh_input:  {type: gain, gain: "${kpa_per_volt}", doc: "valve command V → kPa"}
   sh_valve:  {type: pam, preset: shoulder_flexion, muscle: joint, valve_time_constant: 0.04,
               pressure_limits: [0, 600], external_reset: level}

@@ -124,7 +124,7 @@ class SimulatedDevice(Device):
         """Drop the history no reader needs any more."""
         if not self.readers:
             return
-        first = min(reader.next_sample() for reader in self.readers)
+        first = min([reader.next_sample() for reader in self.readers] + [self.lab.reached])
         if first > self.kept_from:
             self.history = self.history[first - self.kept_from:]
             self.kept_from = first
@@ -241,7 +241,7 @@ class SimulatedOutputs(OutputSet):
     def write(self, volts: np.ndarray) -> None:
         self.device.check_thread()
         held = quantise(np.clip(np.asarray(volts, dtype=np.float64), -AO_RANGE, AO_RANGE), AO_RANGE)
-        self.written = np.concatenate([self.written, held.reshape(len(held), -1)])
+        self.written = np.concatenate([self.written, held.reshape(-1, len(self.spec.channels))])
 
     def write_safe(self) -> None:
         if self.safe is not None and self.safe_from is None:
