@@ -91,17 +91,14 @@ class NiDevice(Device):
 
     def analog_input(self, spec: AnalogInputs) -> InputSet:
         self.check_channels("ai", spec.channels)
-        task = self.nidaqmx.Task()
-        try:
+
+        def configure(task):
             for channel, (lo, hi) in zip(spec.channels, spec.ranges):
                 task.ai_channels.add_ai_voltage_chan(f"{self.name}/{channel}", min_val=float(lo),
                                                      max_val=float(hi))
             self._continuous(task, spec.rate)
             task.start()
-        except Exception:
-            task.close()
-            raise
-        return NiInputs([task], spec.rate, len(spec.channels))
+        return NiInputs([self._task(configure)], spec.rate, len(spec.channels))
 
     def counter_input(self, spec: CounterInputs) -> InputSet:
         self.check_channels("ci", spec.channels)
@@ -115,14 +112,14 @@ class NiDevice(Device):
         tasks = []
         try:
             for channel, lines in zip(spec.channels, spec.pulses_per_rev):
-                task = self.nidaqmx.Task()
-                tasks.append(task)
-                task.ci_channels.add_ci_ang_encoder_chan(
-                    f"{self.name}/{channel}", decoding_type=decoding, zidx_enable=False,
-                    units=constants.AngleUnits.TICKS, pulses_per_rev=int(lines), initial_angle=0.0)
-                self._continuous(task, spec.rate, source=spec.clock)
-                task.start()
-        except Exception:
+                def configure(task, channel=channel, lines=lines):
+                    task.ci_channels.add_ci_ang_encoder_chan(
+                        f"{self.name}/{channel}", decoding_type=decoding, zidx_enable=False,
+                        units=constants.AngleUnits.TICKS, pulses_per_rev=int(lines), initial_angle=0.0)
+                    self._continuous(task, spec.rate, source=spec.clock)
+                    task.start()
+                tasks.append(self._task(configure))
+        except BaseException:
             for task in tasks:
                 task.close()
             raise
@@ -130,21 +127,31 @@ class NiDevice(Device):
 
     def analog_output(self, spec: AnalogOutputs) -> OutputSet:
         self.check_channels("ao", spec.channels)
-        task = self.nidaqmx.Task()
-        try:
-            for channel, (lo, hi) in zip(spec.channels, spec.ranges):
-                task.ao_channels.add_ao_voltage_chan(f"{self.name}/{channel}", min_val=float(lo),
-                                                     max_val=float(hi))
+
+        def configure(task):
+            self._voltage_outputs(task, spec)
             self._continuous(task, spec.rate, samples=max(2 * spec.latency, _buffer(spec.rate)))
             task.out_stream.regen_mode = self.nidaqmx.constants.RegenerationMode.DONT_ALLOW_REGENERATION
-            outputs = NiOutputs(self, task, spec)
-            outputs.write(np.tile(np.asarray(spec.initial, dtype=np.float64), (spec.latency, 1)))
+            queued = np.tile(np.asarray(spec.initial, dtype=np.float64), (spec.latency, 1))   # the D samples
+            task.write(as_written(queued), auto_start=False, timeout=_timeout(spec.latency, spec.rate))
             task.start()
-        except Exception:
-            task.close()
-            raise
+        outputs = NiOutputs(self, self._task(configure), spec)
         self.output_sets.append(outputs)
         return outputs
+
+    def _voltage_outputs(self, task, spec: AnalogOutputs) -> None:
+        for channel, (lo, hi) in zip(spec.channels, spec.ranges):
+            task.ao_channels.add_ao_voltage_chan(f"{self.name}/{channel}", min_val=float(lo), max_val=float(hi))
+
+    def _task(self, configure):
+        """A new task set up by configure(task); closed again if that fails."""
+        task = self.nidaqmx.Task()
+        try:
+            configure(task)
+        except BaseException:
+            task.close()
+            raise
+        return task
 
     def close(self) -> None:
         self.output_sets.clear()
@@ -157,6 +164,11 @@ class NiDevice(Device):
 
 def _buffer(rate: float) -> int:
     return int(round(BUFFER_SECONDS * rate))
+
+
+def as_written(volts: np.ndarray):
+    """Samples × channels as task.write takes them: 1-D for one channel, channels × samples."""
+    return volts[:, 0].copy() if volts.shape[1] == 1 else np.ascontiguousarray(volts.T)
 
 
 def _timeout(n: int, rate: float) -> float:
@@ -206,8 +218,7 @@ class NiOutputs(OutputSet):
         volts = np.asarray(volts, dtype=np.float64).reshape(-1, len(self.spec.channels))
         if not len(volts):
             return
-        data = volts[:, 0].copy() if volts.shape[1] == 1 else np.ascontiguousarray(volts.T)
-        self.task.write(data, auto_start=False, timeout=_timeout(len(volts), self.spec.rate))
+        self.task.write(as_written(volts), auto_start=False, timeout=_timeout(len(volts), self.spec.rate))
         self.last = volts[-1].tolist()
 
     def write_safe(self) -> None:
@@ -230,10 +241,7 @@ class NiOutputs(OutputSet):
 
     def _write_on_new_task(self, value) -> None:
         self.task.close()
-        self.task = self.device.nidaqmx.Task()
-        for channel, (lo, hi) in zip(self.spec.channels, self.spec.ranges):
-            self.task.ao_channels.add_ao_voltage_chan(f"{self.device.name}/{channel}", min_val=float(lo),
-                                                      max_val=float(hi))
+        self.task = self.device._task(lambda task: self.device._voltage_outputs(task, self.spec))
         self.task.write(value, auto_start=True, timeout=TIMEOUT_MARGIN_S)
 
     def last_volts(self) -> list[float]:
