@@ -1,9 +1,11 @@
 """emg_source's daq backend: the EMG read from a DAQ card's analogue input, as an I/O block.
 
-`EmgSource.implementation` returns a subclass of `EmgDaqReader` declaring
-`implements = EmgSource` (blocks/emg/emg_source.py): a block of type emg_source with
-backend: daq runs this class, with emg_source's parameters and documentation.
+`EmgSource.implementation` returns `daq_implementation(EmgSource)`, a subclass of
+`EmgDaqReader` declaring `implements = EmgSource`: a block of type emg_source with backend: daq
+runs it, with emg_source's parameters and documentation.
 """
+import functools
+
 import numpy as np
 
 from pipeline.block import Out
@@ -42,3 +44,13 @@ class EmgDaqReader(DaqBlock):
     def produce(self, k0, n):
         volts = self.channel_set.read(self.ticks(k0, n))
         return {"out": self.p.gain * np.asarray(volts)}        # y = gain · v
+
+
+@functools.cache
+def daq_implementation(block_type: type) -> type:
+    """The class that runs `block_type` (emg_source) with backend: daq, made once. It is no
+    module attribute: a library class carrying a type is the registered one of that type
+    (tests/engine/test_registry.py), and this one carries emg_source's without being it."""
+    return type("EmgSourceDaq", (EmgDaqReader,), {
+        "__doc__": f"{block_type.type} with backend: daq (see {block_type.__name__}).",
+        "__module__": __name__, "implements": block_type})

@@ -2,7 +2,7 @@ import numpy as np
 
 from pipeline.block import Block, In, Out, Param, ParamError, compiled, compiled_helper
 
-from .emg_daq import EmgDaqReader
+from .emg_daq import daq_implementation
 from .emg_files import FORMATS, at_rate, read_recording
 
 AFTER_END = ("stop", "zero", "hold", "repeat")
@@ -77,8 +77,8 @@ class EmgSource(Block):
 
     @classmethod
     def implementation(cls, params):
-        """backend: daq reads a DAQ channel at frame boundaries: an I/O block."""
-        return EmgSourceDaq if params.backend == "daq" else cls
+        """backend: daq reads a DAQ channel at frame boundaries: an I/O block (emg_daq.py)."""
+        return daq_implementation(cls) if params.backend == "daq" else cls
 
     @property
     def from_file(self) -> bool:
@@ -143,9 +143,3 @@ class EmgSource(Block):
             elif x < -fs_clip:
                 x = -fs_clip
             y[j] = x
-
-
-class EmgSourceDaq(EmgDaqReader):
-    """emg_source with backend: daq (see EmgSource and blocks/emg/emg_daq.py)."""
-
-    implements = EmgSource
