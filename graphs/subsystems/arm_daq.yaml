@@ -18,6 +18,7 @@
 # commands (sh_valve, el_valve): their angles are the model's prediction, sh_angle and
 # el_angle what the encoders measure.
 graph: arm_daq
+rate: 2000            # Hz (the including graph's: a subsystem runs at its rates)
 
 params:
   # what the simulated device's lab needs of the session (the same for the three blocks)

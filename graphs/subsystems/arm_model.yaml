@@ -3,9 +3,12 @@
 # model's valves and the model's joint angles straight back to the tracking errors: the graph
 # is exactly the pure simulation. The other choice is subsystems/arm_daq.yaml (the same ports).
 graph: arm_model
+rate: 2000            # Hz (the including graph's: a subsystem runs at its rates)
 
 inputs: [sh_command, el_command, sh_fes, el_fes, sh_model_angle, el_model_angle]
 outputs: [sh_valve, el_valve, sh_angle, el_angle]
+
+blocks: {}            # none: wires only
 
 wires:
   - sh_command -> sh_valve
