@@ -14,6 +14,8 @@ import numpy as np
 from tests.blocks.emg.emg_file_writers import PluxChannel, XdfStream, write_opensignals, write_xdf
 
 FS = 2000.0
+#: a synthetic subject's EMG on a simulated DAQ's ai0 (emg_source's daq backend)
+EMG_LAB = str(Path(__file__).resolve().parents[3] / "graphs" / "lab" / "emg_subject.yaml")
 N = 500
 
 
@@ -74,6 +76,8 @@ EXAMPLES = {
         example({"backend": "file", "file": RECORDINGS[".xdf"], "stream": "EMG", "channel": [2, 1],
                  "start": 0.01, "after_end": "hold"}),
         example({"backend": "file", "file": RECORDINGS[".h5"], "gain": 2.0, "after_end": "zero"}),
+        example({"backend": "daq", "channel": "ai0", "device": "emg_example", "lab": EMG_LAB,
+                 "full_scale": 1.0, "gain": 2.0}),
     ],
     "emg_synthetic": [
         example({"seed": 5, "activation": [{"rest": 0.05}, {"ramp": 0.05, "to": 1.0}, {"max": 0.1},
