@@ -60,6 +60,10 @@ def _no_event(kind: str, **fields) -> None:
     """Where a block's events go when nothing listens (a simulation, a test)."""
 
 
+def _no_lab(path, params, device, ports):
+    raise RuntimeError("a simulated device's lab runs only within a run (RunContext.lab_model)")
+
+
 @dataclass
 class RunContext:
     """What an I/O block knows about the run it is in, given when the run opens it.
@@ -74,9 +78,14 @@ class RunContext:
 
     live: bool = False
     session: str = "local"
+    frame: int = 0                    # the run's frame, base-rate samples (0: not known yet)
+    t0: float | None = None           # live: the monotonic instant sample 0 was due (at start())
     arming: str = "never"
     shadow: bool = False              # every actuator disarmed: record what would have been sent
     emit: object = _no_event
+    #: runs a simulated device's lab graph (pipeline.runtime.lab.LabModel, given by the run:
+    #: blocks never import the runtime)
+    lab_model: object = _no_lab
     #: the operator said arm (arming "operator"): set by the terminal's key or `rehabflow arm`
     operator_armed: threading.Event = field(default_factory=threading.Event)
     #: an emergency stop (Space, `rehabflow estop`, the session's estop topic, Ctrl-C or SIGTERM
@@ -338,6 +347,10 @@ class IOBlock(Block):
 
     def open(self, ctx: BlockContext) -> None:
         self.ctx = ctx
+
+    def start(self) -> None:
+        """A live run starts now: ctx.run.t0 is the instant sample 0 was due (start hardware
+        tasks here, not in open(), so they start with the session's clock)."""
 
     def produce(self, k0: int, n: int) -> dict:
         raise NotImplementedError

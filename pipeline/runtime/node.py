@@ -68,6 +68,12 @@ class Node:
                 info.ctx.run = run
             self._io_call(info, info.inst.open, info.ctx)
 
+    def start(self, t0: float) -> None:
+        """A live run starts: each I/O block learns its t0 (RunContext.t0) and may start its device."""
+        for info in self.plan.io_blocks:
+            info.ctx.run.t0 = t0
+            self._io_call(info, info.inst.start)
+
     def warm_up(self) -> None:
         """Run the kernel once over a frame of the real shapes and put its memory back: every
         piece of compiled code has run before anything is armed, and nothing of the run changes

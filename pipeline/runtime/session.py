@@ -15,6 +15,7 @@ from ..compiler import load_kernel, plan_node
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
+from .lab import LabModel
 from .listener import Result, _Collector
 from .node import Node, RunFailure
 from .pacing import LiveOptions, Pacer, pacing_priority
@@ -109,7 +110,7 @@ class Session:
         delivery = _Delivery(self, listeners, pacer is not None)
         run = run or RunContext(arming=live.arming if live is not None else "never",
                                 shadow=live is not None and live.shadow)
-        run.live, run.emit = pacer is not None, delivery.emit
+        run.live, run.emit, run.frame, run.lab_model = pacer is not None, delivery.emit, self.frame, LabModel
         for listener in listeners:
             listener.begin(self)
         ending = Ending("failed", "the run did not start")
@@ -125,6 +126,8 @@ class Session:
                 if pacer is not None:
                     pacer.spin = spin
                     pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts
+                    for node in self.nodes.values():
+                        node.start(pacer.t0)
                 self._loop(samples, listeners, pacer, sorted(changes, key=lambda c: c.sample), progress, delivery)
             ending = Ending("stopped" if progress.stopped else "complete")
         except BaseException as exc:

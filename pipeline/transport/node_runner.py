@@ -54,6 +54,7 @@ from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..block import RunContext
 from ..runtime import Node, RunFailure, ticks
+from ..runtime.lab import LabModel
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .checks import checked_frame
@@ -165,9 +166,9 @@ class NodeRunner(Participant):
                     self.node.check_param(change.block, change.param, change.value)
                 if self.plan.live.live:
                     self.node.live_check()       # before anything of the world is opened
-                self.node.open(RunContext(live=self.plan.live.live, session=self.session_id,
+                self.node.open(RunContext(live=self.plan.live.live, session=self.session_id, frame=self.plan.frame,
                                           arming=self.plan.live.arming, shadow=self.plan.live.shadow,
-                                          emit=self._emit,
+                                          emit=self._emit, lab_model=LabModel,
                                           operator_armed=self.control.operator_armed,
                                           estop=self.control.estop))
                 if self.plan.live.live:
@@ -239,6 +240,7 @@ class NodeRunner(Participant):
         timing = self.timing
         if timing is not None:
             timing.start(control.go_at)
+            node.start(control.go_at)
         changes = list(self._own_changes)
         if node.plan.ahead:
             node.step(0, 0)                # window 0 of each delay sent ahead: its initial state

@@ -18,10 +18,10 @@ LAYERS = [
     ["pipeline.recording.format", "pipeline.recording.chunks", "pipeline.recording.reader",
      "pipeline.recording.diff", "pipeline.recording.export", "pipeline.recording.repair",
      "pipeline.recording"],                       # reading recordings: numpy and mcap only
+    ["pipeline.graph"],                           # graph files parsed (they know no block)
     ["pipeline.block"],                           # the block contract
     ["blocks"],                                   # the block library
     ["pipeline.registry"],
-    ["pipeline.graph"],                           # graph files parsed
     ["pipeline.validation", "pipeline.schema"],   # checked into a model
     ["pipeline.compiler"],                        # compiled
     ["pipeline.runtime"],                         # run in one process

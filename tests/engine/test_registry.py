@@ -14,7 +14,9 @@ def test_every_block_class_in_the_library_is_registered_under_its_type():
     found = {}
     for module in pkgutil.walk_packages(blocks.__path__, prefix="blocks."):
         for value in vars(importlib.import_module(module.name)).values():
-            if isinstance(value, type) and issubclass(value, Block) and value.__dict__.get("type"):
+            # (a class that runs one backend of a type, `implements`, is not registered itself)
+            if isinstance(value, type) and issubclass(value, Block) and value.__dict__.get("type") \
+                    and value.implements is None:
                 found[value.type] = value
     assert found and all(types[name] is cls for name, cls in found.items())
 

@@ -136,7 +136,8 @@ class DaqBlock(IOBlock):
         self.next_k0 = 0
         self.samples = 0
         self.channel_set = None
-        self.device = open_device(self.daq_backend(), self.p.device, self.device_config(), self)
+        self.device = open_device(self.daq_backend(), self.p.device, self.device_config(), self,
+                                  lab_model=ctx.run.lab_model)
         try:
             self.channel_set = self.make_set(ctx)
         except BaseException:

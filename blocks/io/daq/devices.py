@@ -31,15 +31,17 @@ class _Open:
 _OPEN: dict[str, _Open] = {}
 
 
-def open_device(backend: str, name: str, config: dict, user) -> Device:
+def open_device(backend: str, name: str, config: dict, user, lab_model=None) -> Device:
     """The process's device `name` on `backend`, opened on first use; `user` (the block)
     holds it until release(). Every block naming a device must name the same backend and give
-    the same settings (`config`: a simulated device's lab graph and its parameters)."""
+    the same settings (`config`: a simulated device's lab graph and its parameters); lab_model
+    runs a simulated device's lab (the run's ctx.run.lab_model)."""
     if backend not in BACKENDS:
         raise UserError(f"unknown DAQ backend '{backend}'", block=user.name, allowed=one_of(BACKENDS))
     entry = _OPEN.get(name)
     if entry is None:
-        entry = _Open(BACKENDS[backend](name, config))
+        entry = _Open(BACKENDS[backend](name, config, lab_model) if backend == "simulated"
+                      else BACKENDS[backend](name, config))
         _OPEN[name] = entry
     else:
         first = entry.users[0].name if entry.users else "another block"

@@ -32,7 +32,7 @@ from pipeline.errors import UserError, one_of
 
 from .backend import (DECODING, AnalogInputs, AnalogOutputs, CounterInputs, Device, InputSet,
                       OutputSet)
-from .lab import LAB_FRAME, LabModel, lab_ports
+from .lab import lab_ports
 
 #: the card it behaves like: a PCI-6229's analogue input ranges (±V), output range and bits
 AI_RANGES = (0.2, 1.0, 5.0, 10.0)
@@ -52,14 +52,17 @@ class SimulatedDevice(Device):
 
     backend = "simulated"
 
-    def __init__(self, name: str, config: dict):
+    def __init__(self, name: str, config: dict, lab_model=None):
         super().__init__(name, config)
         if not config.get("lab"):
             raise UserError(f"simulated device '{name}' has no lab graph", allowed="lab: a lab graph file",
                             hint="give the block lab: graphs/lab/….yaml")
         self.ports = lab_ports(config["lab"])
         self.rate = self.ports.rate
-        self.lab = LabModel(config["lab"], dict(config.get("lab_params") or {}), name)
+        if lab_model is None:
+            raise UserError(f"simulated device '{name}': its lab graph runs only within a run (the "
+                            "run gives its blocks ctx.run.lab_model)")
+        self.lab = lab_model(config["lab"], dict(config.get("lab_params") or {}), name, self.ports)
         self.thread = threading.get_ident()
         self.writers: dict[str, tuple["SimulatedOutputs", int]] = {}     # ao → (set, column)
         self.readers: list[_SimulatedInputs] = []
@@ -107,7 +110,7 @@ class SimulatedDevice(Device):
         rows = []
         while self.lab.reached < end:
             start = self.lab.reached
-            n = min(LAB_FRAME, end - start)
+            n = min(self.lab.frame, end - start)
             inputs = {channel: self._lab_input(channel, start, n) for channel in self.ports.inputs}
             out = self.lab.step(n, inputs)
             rows.append(np.column_stack([out[name] for name in self.ports.outputs])

@@ -1,8 +1,6 @@
-"""Every DAQ test starts with no device open in the process.
-
-A run whose block fails to open leaves the blocks opened before it open (the engine's
-Session.run opens its nodes outside its try: see test_simulated_device.py's xfail), and their
-devices would be found again by the next test's blocks of the same name: close them here.
+"""Every DAQ test starts with no device open in the process: a test that opens a block by
+hand (not through a run, which always closes what it opened) could leave its device open, and
+the next test's blocks of the same name would find it again: close them here.
 """
 import pytest
 

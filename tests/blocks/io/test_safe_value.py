@@ -9,6 +9,7 @@ from blocks.io.daq.backend import AnalogOutputs
 from pipeline.errors import UserError
 from pipeline.runtime import Listener, Session
 from pipeline.validation import load_model
+from pipeline.runtime.lab import LabModel
 
 from .examples import LOOP
 
@@ -74,7 +75,7 @@ class Holder:
 
 def test_at_exit_every_open_output_goes_safe():
     holder = Holder()
-    device = devices.open_device("simulated", "exit", {"lab": LOOP, "lab_params": {}}, holder)
+    device = devices.open_device("simulated", "exit", {"lab": LOOP, "lab_params": {}}, holder, lab_model=LabModel)
     try:
         outputs = device.analog_output(AnalogOutputs(("ao0",), 1000.0, ((-1.0, 1.0),), 3, (0.0,), (0.25,)))
         outputs.write(np.full((4, 1), 0.9))

@@ -12,6 +12,7 @@ from pipeline.errors import UserError
 from pipeline.runtime import Session
 from pipeline.testing import run_graph
 from pipeline.validation import load_model
+from pipeline.runtime.lab import LabModel
 
 from .examples import LOOP, SENSORS
 
@@ -103,8 +104,6 @@ def test_one_device_name_one_lab():
         model.blocks["a"].inst.close()      # see the next test
 
 
-@pytest.mark.xfail(reason="engine: Session.run opens the nodes outside its try, so when a block's "
-                          "open() fails the blocks opened before it are neither made safe nor closed")
 def test_blocks_opened_before_a_failing_open_are_closed():
     model = load_model(TWO_LABS)
     try:
@@ -122,7 +121,7 @@ class Holder:
 
 def test_a_device_used_from_a_second_thread_is_refused():
     holder = Holder()
-    device = open_device("simulated", "threads", {"lab": SENSORS, "lab_params": {}}, holder)
+    device = open_device("simulated", "threads", {"lab": SENSORS, "lab_params": {}}, holder, lab_model=LabModel)
     try:
         inputs = device.analog_input(AnalogInputs(("ai0",), 1000.0, ((-10.0, 10.0),)))
         inputs.read(5)
