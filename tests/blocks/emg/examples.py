@@ -102,5 +102,6 @@ EXAMPLES = {
     "intent_threshold": [
         example({"dwell": 0.01}, {"in": alpha_ramps(14)}),
         example({"level": 0.5, "hysteresis": 0.0, "dwell": 0.0}, {"in": alpha_ramps(15)}),
+        example({"noise": 0.2, "noise_band": 3.5, "dwell": 0.01}, {"in": alpha_ramps(16)}),
     ],
 }
