@@ -25,6 +25,16 @@ EMG_Max are properties of the subject's EMG, unless `with_stim` is set. The resu
 when it is not plausible: a NaN, a negative rest, or a maximum not clearly (`min_ratio` times)
 above rest. Otherwise EMG_0 and EMG_Max are written into the subject profile in place, as
 `emg_rest` and `emg_max`, keeping its comments and every other key.
+
+With `noise` (`--noise`) α's noise in maximum contraction is written too, as `emg_noise`:
+
+    ν = sd(EMG_f) / (EMG_Max − EMG_0)     over the maximum phase (after settling)
+
+the sd of α at α = 1, from which `intent_threshold` sizes its release band (ν·level is α's
+noise at its level). It is measured in the maximum phase, not at rest: α's noise comes from the
+voluntary EMG, whose envelope's sd is a fraction of its mean (and includes the contraction's
+own slow fluctuations), while the noise at rest is the sensor's and the mains' (on the
+synthetic subject the envelope's sd/mean is 0.04 at rest against 0.09 in contraction).
 """
 from __future__ import annotations
 
@@ -43,7 +53,7 @@ from .registry import load_library
 from .runtime import Session
 from .validation import validate
 
-REST_KEY, MAX_KEY = "emg_rest", "emg_max"
+REST_KEY, MAX_KEY, NOISE_KEY = "emg_rest", "emg_max", "emg_noise"
 RECORDING_SUFFIXES = (".npz", ".npy", ".csv", ".edf", ".bdf", ".xdf", ".h5")
 RANGE_HELP = "START:END in seconds from the recording's start, e.g. 0:5, or 12: (to its end)"
 DAY = 86400.0   # s: the longest recorded phase read
@@ -79,6 +89,11 @@ class Calibration:
     maximum: Phase
     previous: dict = field(default_factory=dict)
     written: bool = False
+    with_noise: bool = False      # emg_noise is reported and written too
+
+    @property
+    def keys(self) -> tuple:
+        return (REST_KEY, MAX_KEY, NOISE_KEY) if self.with_noise else (REST_KEY, MAX_KEY)
 
     @property
     def emg_rest(self) -> np.ndarray:
@@ -88,6 +103,16 @@ class Calibration:
     def emg_max(self) -> np.ndarray:
         return self.maximum.mean
 
+    @property
+    def emg_noise(self) -> np.ndarray:
+        """ν: the sd of α in the maximum phase, sd(EMG_f) / (EMG_Max − EMG_0)."""
+        return self.maximum.std / (self.emg_max - self.emg_rest)
+
+    def values(self) -> dict:
+        """The profile's keys and their values, as written."""
+        found = {REST_KEY: self.emg_rest, MAX_KEY: self.emg_max, NOISE_KEY: self.emg_noise}
+        return {key: _yaml_value(found[key]) for key in self.keys}
+
     def render(self) -> str:
         lines = [f"calibration of {self.profile} (envelope {self.signal}, eq. 17)"]
         for phase in (self.rest, self.maximum):
@@ -95,10 +120,10 @@ class Calibration:
                          f"{phase.seconds:g} s; {phase.source})")
         ratio = self.emg_max / np.maximum(self.emg_rest, np.finfo(float).tiny)
         lines.append(f"  max/rest {_fmt(ratio)}")
-        for key, new in ((REST_KEY, self.emg_rest), (MAX_KEY, self.emg_max)):
+        for key, new in self.values().items():
             old = self.previous.get(key)
             was = f" (was {old})" if old is not None else " (new key)"
-            lines.append(f"  {key}: {_yaml_value(new)}{was}")
+            lines.append(f"  {key}: {new}{was}")
         lines.append(f"written to {self.profile}" if self.written else "not written (dry run)")
         return "\n".join(lines)
 
@@ -107,13 +132,15 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
               resample: bool = False, signal: str | None = None, seconds: float = 5.0,
               settle: float = 1.0, min_ratio: float = 3.0, with_stim: bool = False,
               write: bool = True, set_args=None, channel=None, stream: str | None = None,
-              rest_range: tuple | None = None, max_range: tuple | None = None) -> Calibration:
+              rest_range: tuple | None = None, max_range: tuple | None = None,
+              noise: bool = False) -> Calibration:
     """Measure EMG_0 and EMG_Max with `graph` for the subject profile `subject`, and write them.
 
     rest / maximum: recordings of the two phases; without them the graph's synthetic subject
     performs them (for `seconds` each). The first `settle` seconds of each phase are discarded.
     channel / stream: what to read in the recordings (emg_source's parameters of those names).
     rest_range / max_range: (start, end) in seconds of the recording (end None: to its end).
+    noise: also write emg_noise (ν, α's noise in maximum contraction).
     """
     profile = Path(subject)
     if not profile.is_file():
@@ -142,11 +169,11 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
                                                            Path(scratch))
                 flat, described = _what_to_read(flat, described, channel, stream, cut, f"--{level}-range")
             phases.append(_measure(flat, envelope, samples, settle, name, described))
-    result = Calibration(profile, ".".join(envelope), phases[0], phases[1])
+    result = Calibration(profile, ".".join(envelope), phases[0], phases[1], with_noise=noise)
     _check_plausible(result, min_ratio)
-    result.previous = read_keys(profile, (REST_KEY, MAX_KEY))
+    result.previous = read_keys(profile, result.keys)
     if write:
-        write_keys(profile, {REST_KEY: _yaml_value(result.emg_rest), MAX_KEY: _yaml_value(result.emg_max)})
+        write_keys(profile, result.values())
         result.written = True
     return result
 
@@ -155,7 +182,10 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
 def _load(graph, profile: Path, set_args) -> FlatGraph:
     types = load_library()
     errors = Diagnostics()
-    flat = load_graph(graph, profile=str(profile), set_args=list(set_args or ()),
+    # a profile calibrated for the first time with --noise has no emg_noise yet for the graph
+    # to refer to: 0 stands in (intent_threshold's noise is not measured, see _prepare)
+    missing = [f"{NOISE_KEY}=0"] if read_keys(profile, (NOISE_KEY,))[NOISE_KEY] is None else []
+    flat = load_graph(graph, profile=str(profile), set_args=missing + list(set_args or ()),
                       is_type=lambda t: t in types, errors=errors)
     errors.raise_if_any()
     return flat
@@ -187,6 +217,8 @@ def _prepare(flat: FlatGraph, with_stim: bool) -> FlatGraph:
     # α itself is not measured: neutral values keep a profile with bad old values loadable
     flat = flat.with_params(_only(flat, "emg_normalize", "its input is the envelope"), "calibration",
                             rest=0.0, max=1.0)
+    for threshold in _of_type(flat, "intent_threshold"):
+        flat = flat.with_params(threshold, "calibration", noise=0.0)
     if not with_stim:
         for law in _of_type(flat, "stim_intensity_law"):
             flat = flat.with_params(law, "calibration", k1=0.0, k2=0.0)

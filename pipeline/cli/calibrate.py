@@ -34,15 +34,18 @@ from .options import SET_HELP
 @click.option("--settle", type=float, default=1.0, show_default=True, help="seconds discarded at the start of each phase")
 @click.option("--min-ratio", type=float, default=3.0, show_default=True, help="refuse unless EMG_Max ≥ ratio × EMG_0")
 @click.option("--with-stim", is_flag=True, help="keep the graph's stimulation on while measuring")
+@click.option("--noise", is_flag=True, help="also write emg_noise: α's noise in maximum contraction, "
+              "sd(EMG_f) / (EMG_Max − EMG_0), which sizes intent_threshold's release band")
 @click.option("--dry-run", is_flag=True, help="show the measurement; do not write the profile")
 @click.option("--set", "set_args", multiple=True, metavar="ASSIGNMENT", help=SET_HELP)
 def calibrate(graph, subject, rest, maximum, rest_range, max_range, channel, stream, fs, resample, signal,
-              seconds, settle, min_ratio, with_stim, dry_run, set_args):
+              seconds, settle, min_ratio, with_stim, noise, dry_run, set_args):
     from ..calibration import calibrate as measure, parse_channel, parse_range
     result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
                      signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
                      with_stim=with_stim, write=not dry_run, set_args=list(set_args),
                      channel=parse_channel(channel) if channel else None, stream=stream,
                      rest_range=parse_range(rest_range, "--rest-range") if rest_range else None,
-                     max_range=parse_range(max_range, "--max-range") if max_range else None)
+                     max_range=parse_range(max_range, "--max-range") if max_range else None,
+                     noise=noise)
     click.echo(result.render())
