@@ -14,10 +14,11 @@ release:
   current: 13             # mA, extensor digitorum (EDC) array (the paper writes FDC)
   pads: [E3, E4, F2, F3, F4, G1, G2, G3, H2]
 
-# EMG intent calibration (eq. 17), written by
-#   rehabflow calibrate graphs/emg_intent.yaml --subject graphs/subjects/subject1.yaml
+# EMG intent calibration (eq. 17) and α's noise, written by
+#   rehabflow calibrate graphs/emg_intent.yaml --subject graphs/subjects/subject1.yaml --noise
 emg_rest: 0.0193539       # V, EMG_0: the envelope at rest
 emg_max: 0.391314         # V, EMG_Max: the envelope in isometric maximum contraction
+emg_noise: 0.105094       # ν, α's noise in maximum contraction (sd of α at α = 1): sizes the release band
 
 # The synthetic subject that stands in for this subject in simulation (emg_synthetic)
 emg_seed: 1

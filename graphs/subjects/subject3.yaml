@@ -14,10 +14,11 @@ release:
   current: 14             # mA, extensor digitorum (EDC) array (the paper writes FDC)
   pads: [E2, E3, F1, F2, F3, F4, G2, G3, H2]
 
-# EMG intent calibration (eq. 17), written by
-#   rehabflow calibrate graphs/emg_intent.yaml --subject graphs/subjects/subject3.yaml
+# EMG intent calibration (eq. 17) and α's noise, written by
+#   rehabflow calibrate graphs/emg_intent.yaml --subject graphs/subjects/subject3.yaml --noise
 emg_rest: 0.0191795       # V, EMG_0: the envelope at rest
 emg_max: 0.476492         # V, EMG_Max: the envelope in isometric maximum contraction
+emg_noise: 0.115122       # ν, α's noise in maximum contraction (sd of α at α = 1): sizes the release band
 
 # The synthetic subject that stands in for this subject in simulation (emg_synthetic)
 emg_seed: 3

@@ -24,7 +24,10 @@ params:
   emg_max: 0.398          # V, EMG_Max
   level: 0.3              # α threshold (paper: 0.3)
   hysteresis: 0.04        # around the level, for the intent state only (eq. 26 has none)
-  dwell: 0.2              # s, minimum time between two intent transitions
+  emg_noise: ${emg_noise} # ν, α's noise in maximum contraction (sd of α at α = 1, in [0, 1/noise_band)):
+                          # the subject profile's, from rehabflow calibrate --noise
+  noise_band: 3.5         # z ≥ 0: the release edge sits z·ν·level below the level (in sd's of α's noise)
+  dwell: 0.2              # s, minimum time in an intent state (the first one too) before the next transition
   k1: 14                  # mA, eq. 26 grasp gain (subject 1)
   k2: 43                  # mA, eq. 26 release gain (subject 1)
   min_current: 2.0        # mA, below it: no stimulation
@@ -42,7 +45,8 @@ blocks:
   comb:      {type: comb_filter, stim_rate: ${stim_rate}}
   env:       {type: emg_envelope, method: lowpass, cutoff: ${cutoff}, order: 2}
   normalize: {type: emg_normalize, rest: ${emg_rest}, max: ${emg_max}}
-  threshold: {type: intent_threshold, level: ${level}, hysteresis: ${hysteresis}, dwell: ${dwell}}
+  threshold: {type: intent_threshold, level: ${level}, hysteresis: ${hysteresis}, dwell: ${dwell},
+              noise: ${emg_noise}, noise_band: ${noise_band}}
   law:       {type: stim_intensity_law, rate: ${stim_rate}, frequency: ${stim_rate}, k1: ${k1}, k2: ${k2},
               level: ${level}, min_current: ${min_current}, max_current: ${max_current}}
 
