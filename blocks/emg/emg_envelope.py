@@ -21,6 +21,12 @@ class EmgEnvelope(Block):
     A NaN (or infinite) input sample is counted (nan_count) and gives a NaN output for that
     sample, but the filter is fed the last finite rectified sample instead, so its state never
     turns NaN and the envelope recovers as soon as the input does.
+    Ripple: the envelope of a random EMG wanders around its mean, by a fixed fraction of it in a
+    steady contraction (sd/mean, measured at calibration as α's noise ν): about 0.1 for the
+    synthetic subjects and 0.23 for real surface EMG at the EMG chain's 8 Hz. On real EMG a lower
+    cutoff lowers it slowly (0.17 at 2 Hz: most of it is the contraction's own fluctuation below
+    2 Hz) while the lag grows as 1/f_c (√2/(2π·f_c) on a ramp: 28 ms at 8 Hz), so the chain keeps
+    8 Hz and intent_threshold sizes its release band to the ripple instead.
     """
 
     type = "emg_envelope"

@@ -137,3 +137,20 @@ def test_runtime_nan_samples_are_counted_and_never_reach_the_commands():
     assert np.array_equal(s["law.invalid"], ticks) and s["law.nan_count"][-1] == ticks.sum() > 0
     assert np.all(s["law.current"][ticks] == 0.0)
     assert np.any(s["law.current"][~ticks] > 0)            # and it stimulates where α is valid
+
+
+@pytest.mark.parametrize("subject", [1, 2, 3])
+def test_the_noise_band_keeps_the_grasps_and_delays_only_the_releases(subject):
+    """The subject's α noise (emg_noise) moves the release edge down, not the grasp edge: the
+    same grasp onsets as with the fixed band alone (emg_noise 0, the chain before the band),
+    releases later (the 100 ms bound is asserted above)."""
+    s = closed_loop(subject)
+    model = load_model(GRAPH, profile=str(SUBJECTS[subject]), set_args=["emg_noise=0"])
+    plain = Session(model).run(int(model.duration * FS)).signals
+    grasp, release = "chain.threshold.grasp_onset", "chain.threshold.release_onset"
+    assert np.array_equal(s[grasp], plain[grasp])
+    truth = crossings(s["chain.subject.activation"], 0.3, False)
+    before, after = (np.flatnonzero(run[release]) for run in (plain, s))
+    print(f"subject {subject} release latency ms: {(before - truth) / FS * 1000} without the noise band, "
+          f"{(after - truth) / FS * 1000} with it")
+    assert len(before) == len(after) == 3 and np.all(after >= before)
