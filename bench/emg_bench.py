@@ -88,7 +88,8 @@ def design(model) -> dict:
         "comb_n": stimulation_period(comb.period, comb.stim_rate, fs),
         "env": butter(env.order, env.cutoff, fs=fs, output="sos"),
         "rest": float(norm.rest[0]), "top": float(norm.max[0]),
-        "on": thr.level + thr.hysteresis / 2, "off": thr.level - thr.hysteresis / 2,
+        "on": thr.level + thr.hysteresis / 2,     # the release edge sits the noise band below:
+        "off": thr.level - max(thr.hysteresis / 2, thr.noise_band * thr.noise * thr.level),
         "dwell": int(round(thr.dwell * fs)),
         "k1": law.k1, "k2": law.k2, "level": law.level,
         "lo": np.broadcast_to(law.min_current, (2,)).astype(float),
@@ -119,7 +120,7 @@ class NumpyChain:
         self.m_amp, self.m_i = 0.0, len(d["template"])
         self.command = np.zeros(2)                   # the law's last command (delayed one pulse)
         self.applied = np.zeros(2)                   # what the subject is stimulated with now
-        self.grasp, self.since = False, d["dwell"]
+        self.grasp, self.since = False, 0           # the first state lasts the dwell too
         self.nan_count = 0
 
     def activation(self, k):

@@ -34,7 +34,7 @@ the sd of α at α = 1, from which `intent_threshold` sizes its release band (ν
 noise at its level). It is measured in the maximum phase, not at rest: α's noise comes from the
 voluntary EMG, whose envelope's sd is a fraction of its mean (and includes the contraction's
 own slow fluctuations), while the noise at rest is the sensor's and the mains' (on the
-synthetic subject the envelope's sd/mean is 0.04 at rest against 0.09 in contraction).
+synthetic subject the envelope's sd/mean is 0.06 at rest against 0.10 in maximum contraction).
 """
 from __future__ import annotations
 
@@ -182,8 +182,8 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
 def _load(graph, profile: Path, set_args) -> FlatGraph:
     types = load_library()
     errors = Diagnostics()
-    # a profile calibrated for the first time with --noise has no emg_noise yet for the graph
-    # to refer to: 0 stands in (intent_threshold's noise is not measured, see _prepare)
+    # a profile without emg_noise yet (older, or about to get it from --noise) leaves the
+    # graph's ${emg_noise} unresolved: 0 stands in (intent_threshold is not measured, see _prepare)
     missing = [f"{NOISE_KEY}=0"] if read_keys(profile, (NOISE_KEY,))[NOISE_KEY] is None else []
     flat = load_graph(graph, profile=str(profile), set_args=missing + list(set_args or ()),
                       is_type=lambda t: t in types, errors=errors)
