@@ -15,6 +15,7 @@ cross-fade the recording's rest and contraction samples by a trapezoid: 3 s rest
 3 s hold at 0.6 or 1 (α ≈ m), as long down, 3 s rest.
 """
 import shutil
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -52,7 +53,8 @@ pytestmark = pytest.mark.skipif(not (BSNB.is_file() and KIM.is_file()),
                                 reason="the real recordings are not in ../shared/data next to the project")
 
 
-def seconds(x, fs, span):
+def cut(x, fs, span):
+    """The samples of x (at fs) from span[0] to span[1] seconds."""
     return x[int(round(span[0] * fs)):int(round(span[1] * fs))]
 
 
@@ -87,11 +89,11 @@ def ramp_parts(name, recordings):
     """(rest samples, contraction samples, rate) of a recording, for its ramps."""
     _, x, fs = recordings[name]
     if name == "kim":
-        return seconds(x, fs, KIM_REST), seconds(x, fs, KIM_BURST), fs
-    cores = [seconds(x, fs, span) - seconds(x, fs, span).mean() for span in BSNB_CORES]
+        return cut(x, fs, KIM_REST), cut(x, fs, KIM_BURST), fs
+    cores = [cut(x, fs, span) - cut(x, fs, span).mean() for span in BSNB_CORES]
     rms = [np.sqrt(np.mean(core ** 2)) for core in cores]
     contraction = crossfade_join([core * (max(rms) / r) for core, r in zip(cores, rms)], int(0.1 * fs))
-    rest = seconds(x, fs, BSNB_REST)
+    rest = cut(x, fs, BSNB_REST)
     return rest - rest.mean(), contraction, fs
 
 
@@ -109,9 +111,11 @@ def ramps(recordings, tmp_path_factory):
     return out
 
 
+@lru_cache(maxsize=None)
 def events(profile, recording, set_args=()):
     """(grasp onsets, release onsets) in seconds: graphs/emg_intent.yaml with the profile, its
-    EMG read from the recording (emg_source's file backend, resampled to 2 kHz) until its end."""
+    EMG read from the recording (emg_source's file backend, resampled to 2 kHz) until its end.
+    Each run is made once per module (two tests count the same ramps)."""
     flat = load_graph(str(GRAPH), profile=str(profile), set_args=list(set_args))
     flat = flat.with_params("chain.daq", "test", backend="file", file=str(recording), resample=True)
     signals = Session(validate(flat.without_inputs("chain.daq")), taps=EVENTS).run(10 ** 8).signals
@@ -141,7 +145,7 @@ def test_one_grasp_and_one_release_per_slow_ramp(name, profiles, ramps):
     profile, calibration = profiles[name]
     for ramp, peak in RAMPS:
         grasps, releases = events(profile, ramps[(name, ramp, peak)])
-        before = events(profile, ramps[(name, ramp, peak)], ["emg_noise=0"])       # the fixed band only
+        before = events(profile, ramps[(name, ramp, peak)], ("emg_noise=0",))       # the fixed band only
         print(f"\n{name} ramp {ramp:g} s to {peak:g}: {len(before[0])} grasps, {len(before[1])} releases "
               f"without the noise band; with it (ν = {calibration.emg_noise[0]:.3f}) grasp at "
               f"{np.round(grasps, 2)} s, release at {np.round(releases, 2)} s")
@@ -152,7 +156,7 @@ def test_one_grasp_and_one_release_per_slow_ramp(name, profiles, ramps):
 
 def test_without_the_noise_band_the_slow_ramps_chatter(profiles, ramps):
     """The problem the band solves, on the same chain and ramps."""
-    counts = [len(events(profiles[name][0], ramps[(name, ramp, peak)], ["emg_noise=0"])[0])
+    counts = [len(events(profiles[name][0], ramps[(name, ramp, peak)], ("emg_noise=0",))[0])
               for name in ("bsnb", "kim") for ramp, peak in RAMPS if ramp == 10.0]
     assert min(counts) >= 2 and sum(counts) >= 12, counts
 
@@ -168,8 +172,8 @@ def test_the_noise_at_calibration_is_numpy_s_on_the_same_samples(recordings, pro
         _, x, fs = recordings[name]
         envelope = []
         for span in (rest, top):
-            cut = seconds(x, fs, span)
-            at_2k = resample_poly(cut, int(FS // fs), 1) if fs != FS else cut
+            phase = cut(x, fs, span)
+            at_2k = resample_poly(phase, int(FS // fs), 1) if fs != FS else phase
             env = sosfilt(butter(2, 8.0, fs=FS, output="sos"), np.abs(lfilter(comb / np.sqrt(2), [1.0], at_2k)))
             envelope.append(env[int(settle * FS):])
         nu = envelope[1].std() / (envelope[1].mean() - envelope[0].mean())
