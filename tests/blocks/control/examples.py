@@ -46,4 +46,9 @@ EXAMPLES = {
     "trial_event": [
         example({"trial_length": 0.05}, {"in": events(10), "enable": noise(11) > 0}),
     ],
+    "posture_rms": [
+        example({}, {"in": 40.0 + 20.0 * np.random.default_rng(7).standard_normal((N, 8))}),
+        example({"posture": "custom", "desired": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0], "tolerance": 25.0},
+                {"in": 45.0 + 10.0 * np.random.default_rng(8).standard_normal((N, 8))}),
+    ],
 }

@@ -52,4 +52,12 @@ EXAMPLES = {
                 {"tau_p": steps(15, 0.0, 0.05, width=5), "tau_fes": steps(16, 0.0, 0.05, width=5),
                  "reset": resets()}),
     ],
+    "hand_model": [
+        example({}, {"flexor": steps(18, 0.0, 2.5, n=200, hold=7, width=16),
+                     "extensor": steps(19, 0.0, 1.5, n=200, hold=11, width=16)}, rate=20.0, samples=200),
+        example({"seed": 5, "noise": 0.0, "time_constant": 0.0, "noise_seed": 3, "initial_fatigue": 0.1,
+                 "flexor_rows": "AB", "flexor_columns": 3, "extensor_rows": ["X", "Y"], "extensor_columns": 2,
+                 "grasp": {"pads": ["A1", "B2", "B3"], "current": 6}, "release": {"pads": ["X1", "Y2"], "current": 4}},
+                {"flexor": steps(20, 0.0, 3.0, hold=5, width=6), "extensor": steps(21, 0.0, 3.0, hold=9, width=4)}),
+    ],
 }

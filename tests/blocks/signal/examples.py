@@ -97,4 +97,7 @@ EXAMPLES = {
                         example({}, {"in": noise(49, n=N // 4)}, block_rate=1000.0,
                                 input_rates={"in": 250.0})],
     "stop_simulation": [example({}, {"in": np.arange(N) == 97})],
+    "sample_hold": [example({"edge": "falling", "initial": -1.0}, {"in": noise(50, 3), "trigger": noise(51) > 0.5}),
+                    example({"edge": "either"}, {"in": noise(52, n=N // 4), "trigger": np.arange(N) % 37 < 5},
+                            input_rates={"in": 250.0})],
 }
