@@ -7,12 +7,35 @@ k2: 43                    # mA
 
 # Matrix-scan targets (section 6): the pads of each electrode array and the current found for
 # them. The law peaks at about these currents: k1·(1 − 0.3) for grasp, k2·0.3 for release.
+# (The simulated hand below is built around them; the scan's own choice is scan_* below.)
 grasp:
   current: 9              # mA, flexor pollicis longus (FPL) array
   pads: [A2, A4, B2, B3, B4, C1, C3]
 release:
   current: 13             # mA, extensor digitorum (EDC) array (the paper writes FDC)
   pads: [E3, F1, F2, F3, F4, G1, G2, G3, H2]
+
+# The matrix scan (paper section 3.1, eq. 15):
+#   rehabflow scan --subject graphs/subjects/subject2.yaml --posture grasp   (or release)
+# stimulates candidate pad sets within this safety envelope until the finger posture is within
+# the tolerance, and writes the pads and current it chose (scan_*) here, in place;
+# graphs/reach_to_grasp.yaml stimulates them.
+scan:
+  max_current: 15         # mA: never above this (the subject's tolerance; at most 15)
+  currents: [2, 15]       # mA: the amplitudes tried (paper: 2-15 mA) ...
+  current_step: 1         # mA: ... in steps of the stimulator's resolution
+  pads: [2, 12]           # how many pads a set may have (paper: n = 2-12)
+  tolerance: 3            # °: stop when the posture error (eq. 15) is within it (paper: ±3°)
+  exclude: []             # pads never to stimulate (skin lesions, pain)
+scan_grasp_pads: [A2, A3, A4, B2, B3, B4, C1, C2, D2]
+scan_grasp_current: 12
+scan_release_pads: [E4, F2, F4, G1, G2, G3]
+scan_release_current: 14
+
+# The simulated hand that stands in for this subject in simulation (hand_model): its anatomy is
+# drawn from this seed around the paper's targets (grasp:, release: above), which makes them
+# good solutions of the scan.
+hand_seed: 2
 
 # EMG intent calibration (eq. 17), written by
 #   rehabflow calibrate graphs/emg_intent.yaml --subject graphs/subjects/subject2.yaml
