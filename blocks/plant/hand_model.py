@@ -210,9 +210,9 @@ def settle(torque, activation, rest, stiffness, lo, hi, out):
 
 @compiled_helper(inline=False, cache=True)
 def static_posture(motor, spread, gain, threshold, span, array, torque, rest, stiffness, lo, hi,
-                   flexor_positions, extensor_positions, flexor, extensor, fatigue, out):
-    """The posture φ* the hand settles to under these pad currents, without noise."""
-    activation = np.zeros(motor.shape[0])
+                   flexor_positions, extensor_positions, flexor, extensor, fatigue, activation, out):
+    """out = φ*, the posture the hand settles to under these pad currents (no noise), and
+    activation = R_j·(1 − F_j) of each muscle."""
     for j in range(motor.shape[0]):
         activation[j] = recruitment(motor, spread, gain, threshold, span, array, flexor_positions,
                                     extensor_positions, flexor, extensor, j) * (1.0 - fatigue[j])
@@ -229,15 +229,17 @@ class HandModel(Block):
     D_j = g_j · Σ_p i_p / (1 + |x_p − m_j|² / λ_j²)          drive at muscle j's motor point m_j
     R_j = S((D_j − θ_j) / w_j),  S(x) = 3x² − 2x³ on [0, 1]  recruitment: threshold θ_j, saturation θ_j + w_j
     φ*_q = L_q( rest_q + Σ_j A_qj · R_j · (1 − F_j) / κ_q )   the posture it settles to (L_q: soft joint limits)
-    φ(k) = φ(k−1) + (1 − e^(−T/τ)) · (φ*(k) − φ(k−1)),   angles = φ + N(0, noise²)   (T = 1/rate)
-    F_j(k) = F_j(k−1) + T · (R_j·(1 − F_j)/τ_f − (1 − R_j)·F_j/τ_r)        fatigue and recovery
+    φ(k+1) = φ(k) + (1 − e^(−T/τ)) · (φ*(k) − φ(k)),   angles(k) = φ(k) + N(0, noise²)   (T = 1/rate)
+    F_j(k+1) = F_j(k) + T · (R_j·(1 − F_j)/τ_f − (1 − R_j)·F_j/τ_r)        fatigue and recovery
     i_p: the current through pad p of the muscle's array (mA; flexor: FDS and FDP of the four
     fingers, FCR, FCU; extensor: EDC of the four fingers, EIP, EDM, ECRB, ECU), x_p its grid
     position (pad pitches). A pad recruits the muscles near it and, more weakly, those under its
     neighbours (λ ≈ 0.55–0.85 pitch): selectivity overlaps. A_qj: muscle j's torque at joint q
     (FDS flexes the PIP more, FDP the MCP; FDP's belly and EDC's juncturae couple neighbouring
     fingers; the wrist muscles open or close the fingers by tenodesis). angles: MCP and PIP of
-    index, middle, ring and little finger, in degrees (posture_rms's order).
+    index, middle, ring and little finger, in degrees (posture_rms's order). No direct
+    feedthrough: the currents of sample k move the fingers from sample k + 1 on (a plant, like
+    Simulink's), so a posture sampled when the stimulation stops is still the stimulated one.
     The subject: `seed` draws the motor points, spreads, thresholds, strengths, rest posture and
     joint stiffness; the presets `grasp` and `release` ({pads, current}: the paper's matrix-scan
     result for the subject) place the finger muscles under those pads, set their thresholds so
@@ -285,7 +287,7 @@ class HandModel(Block):
         return ([In("flexor", width=flexor.size, doc="current through each flexor pad, row by row", unit="mA"),
                  In("extensor", width=extensor.size, doc="current through each extensor pad", unit="mA")],
                 [Out("angles", width=8, doc="MCP, PIP of index, middle, ring, little finger", unit="°"),
-                 Out("activation", width=muscles, doc="R_j·(1 − F_j) of each muscle (flexor, then extensor)"),
+                 Out("activation", width=muscles, doc="R_j·(1 − F_j) of each muscle at the last sample (flexor, then extensor)"),
                  Out("fatigue", width=muscles, doc="F_j of each muscle")])
 
     def output_widths(self, in_widths):
@@ -310,16 +312,18 @@ class HandModel(Block):
                     fatigue0=np.broadcast_to(self.p.initial_fatigue, (muscles,)).astype(np.float64))
 
     def state(self, ctx):
-        """phi: the angles without noise (at rest at first); fat: F_j; rng: the noise generator."""
+        """phi: the angles without noise (the rest posture at first); settled: φ*, the posture
+        the last currents hold; fat: F_j; act: the last activations; noise: the next sample's
+        measurement noise; rng: its generator."""
         anatomy = hand_anatomy(self.p)
         muscles = anatomy["motor"].shape[0]
-        return {"phi": anatomy["rest"].copy(), "rng": seed_state(self.p.noise_seed),
+        return {"phi": anatomy["rest"].copy(), "settled": anatomy["rest"].copy(), "act": np.zeros(muscles),
+                "noise": np.zeros(8),
+                "rng": seed_state(self.p.noise_seed),
                 "fat": np.broadcast_to(self.p.initial_fatigue, (muscles,)).astype(np.float64)}
 
     @compiled
-    def step(k, motor, spread, gain, threshold, span, array, torque, rest, stiffness, lo, hi,
-             flexor_positions, extensor_positions, follow, dt, fatigue_time, recovery_time, sigma,
-             noise_key, fatigue0, phi, fat, rng, flexor, extensor, angles, activation, fatigue):
+    def output(k, rest, fatigue0, noise_key, sigma, phi, fat, act, noise, rng, angles, activation, fatigue):
         if k == 0:                                 # start from the parameters (see the docstring)
             for q in range(phi.size):
                 phi[q] = rest[q]
@@ -327,13 +331,24 @@ class HandModel(Block):
                 fat[j] = fatigue0[j]
             for i in range(rng.size):
                 rng[i] = noise_key[i]
+            for q in range(noise.size):
+                noise[q] = sigma * next_normal(rng)
+        for q in range(angles.size):
+            angles[q] = phi[q] + noise[q]
+        for j in range(fat.size):
+            activation[j] = act[j]
+            fatigue[j] = fat[j]
+
+    @compiled
+    def update(motor, spread, gain, threshold, span, array, torque, rest, stiffness, lo, hi,
+               flexor_positions, extensor_positions, follow, dt, fatigue_time, recovery_time, sigma,
+               phi, settled, fat, act, noise, rng, flexor, extensor):
         for j in range(motor.shape[0]):
             r = recruitment(motor, spread, gain, threshold, span, array, flexor_positions,
                             extensor_positions, flexor, extensor, j)
-            activation[j] = r * (1.0 - fat[j])
+            act[j] = r * (1.0 - fat[j])
             fat[j] += dt * (r * (1.0 - fat[j]) / fatigue_time - (1.0 - r) * fat[j] / recovery_time)
-            fatigue[j] = fat[j]
-        settle(torque, activation, rest, stiffness, lo, hi, angles)      # φ*(k), then the lag
-        for q in range(angles.size):
-            phi[q] += follow * (angles[q] - phi[q])
-            angles[q] = phi[q] + sigma * next_normal(rng)
+        settle(torque, act, rest, stiffness, lo, hi, settled)       # φ*(k), then the lag
+        for q in range(phi.size):
+            phi[q] += follow * (settled[q] - phi[q])
+            noise[q] = sigma * next_normal(rng)

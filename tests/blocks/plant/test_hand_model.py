@@ -37,10 +37,10 @@ def pad_currents(layout, pads, current):
 
 
 def posture(anatomy, flexor=None, extensor=None, fatigue=None):
-    out = np.zeros(8)
+    out, muscles = np.zeros(8), len(anatomy["spread"])
     static_posture(*[anatomy[k] for k in ANATOMY], np.zeros(16) if flexor is None else flexor,
                    np.zeros(16) if extensor is None else extensor,
-                   np.zeros(len(anatomy["spread"])) if fatigue is None else fatigue, out)
+                   np.zeros(muscles) if fatigue is None else fatigue, np.zeros(muscles), out)
     return out
 
 
@@ -114,8 +114,8 @@ def test_the_fingers_follow_with_the_first_order_lag_and_the_noise_is_seeded():
     out = run_block("hand_model", hand(params, noise=0.0, time_constant=0.2), inputs, rate=RATE)
     rest, target = hand_anatomy(params)["rest"], np.tile(POSTURES["grasp"], 4)
     decay = np.exp(-1 / (RATE * 0.2))
-    # φ(k) = φ* + (rest − φ*)·e^(−(k+1)T/τ), up to the few degrees fatigue takes off in 6 s
-    lag = target + (rest - target) * decay ** np.arange(1, 121)[:, None]
+    # φ(k) = φ* + (rest − φ*)·e^(−kT/τ): no feedthrough, the fingers move from the next sample
+    lag = target + (rest - target) * decay ** np.arange(120)[:, None]
     assert np.allclose(out["angles"][:20], lag[:20], atol=0.05)
     assert np.allclose(out["angles"][-1], target, atol=0.5)
     noisy = run_block("hand_model", hand(params, noise=1.0, time_constant=0.2, noise_seed=4), inputs, rate=RATE)
@@ -135,9 +135,10 @@ def test_fatigue_builds_up_under_stimulation_and_recovers_at_rest():
     tf, tr = 100.0, 20.0
     out = run_block("hand_model", hand(params, noise=0.0, fatigue_time=tf, recovery_time=tr, initial_fatigue=0.05),
                     {"flexor": flexor, "extensor": np.zeros((n, 16))}, rate=RATE)
-    # the recursion of the docstring, from the recruitment R = activation / (1 − F_before)
+    # the recursion of the docstring; activation(k) = R(k−1)·(1 − F(k−1)) gives R
     fatigue, dt = np.full(18, 0.05), 1 / RATE
-    for k in range(n):
+    assert np.allclose(out["fatigue"][0], fatigue)
+    for k in range(1, n):
         r = out["activation"][k] / (1 - fatigue)
         fatigue = fatigue + dt * (r * (1 - fatigue) / tf - (1 - r) * fatigue / tr)
         assert np.allclose(out["fatigue"][k], fatigue, rtol=1e-9, atol=1e-12)
