@@ -11,6 +11,7 @@
 #   seq ─► err ─► split ─┬─► ilc_pam (1 kHz) ─► valve ─► pam_torque ─┐
 #                        └─► ilc_fes (20 Hz) ─► muscle ─► hold ──────┴─► arm ─► err
 #   emg chain (2 kHz) ─► intent ─► grasp (during the grasp phase) ─► console
+#   intent ∧ grasp phase ─► hand.grasp,  reach phase ─► hand.release ─► arrays ─► hand model
 #
 # The joints follow eq. 1 (the PAM pulls towards +θ, FES towards −θ), so a positive error goes
 # to the PAM (antagonist_split explains why eq. 20 as printed says FES). The subject's arm, the
@@ -83,6 +84,24 @@ blocks:
   grasp:     {type: trial_event, trial_length: "${reach_trial_length}",
               doc: "whether and when the intent fired during the grasp phase"}
 
+  # ---------------------------------------------------------------- hand: FES arrays (section 3.1)
+  # the pads and currents the matrix scan wrote into the profile (rehabflow scan), on the
+  # subject's simulated hand: the grasp array while the intent fires in the grasp phase, the
+  # release array while reaching out (Figure 13 b)
+  hand:
+    type: subsystems/hand_fes.yaml
+    grasp_pads: ${scan_grasp_pads}
+    grasp_current: ${scan_grasp_current}
+    release_pads: ${scan_release_pads}
+    release_current: ${scan_release_current}
+    hand_seed: ${hand_seed}
+    hand_grasp: ${grasp}
+    hand_release: ${release}
+  intent_on:  {type: compare_to_constant, operator: ">", constant: 0.5, doc: "the intent as a bool"}
+  grasp_stim: {type: logical_operator, operator: AND, doc: "the intent fired, in the grasp phase"}
+  closed_at:  {type: sample_hold, edge: falling, doc: "eq. 15 to the grasp posture when the grasp stimulation ends"}
+  opened_at:  {type: sample_hold, edge: falling, doc: "eq. 15 to the release posture at the end of the reach"}
+
   # ---------------------------------------------------------------- per-trial report, stop
   metrics:   {type: trial_metrics, trial_length: "${reach_trial_length}", inputs: 2, threshold: 2.0,
               max_trials: "${reach_max_trials}"}
@@ -90,6 +109,10 @@ blocks:
               format: "trial {0}: shoulder RMS {1[0]:5.2f}° max {2[0]:5.2f}° | elbow RMS {1[1]:5.2f}° max {2[1]:5.2f}° | grasp triggered at {3:.2f} s"}
   say_none:  {type: console, inputs: 3,
               format: "trial {0}: shoulder RMS {1[0]:5.2f}° max {2[0]:5.2f}° | elbow RMS {1[1]:5.2f}° max {2[1]:5.2f}° | grasp not triggered"}
+  say_hand:  {type: console, inputs: 3,
+              format: "  hand, trial {0}: opened to {1:.1f}° of the release posture, closed to {2:.1f}° of the grasp posture (eq. 15)"}
+  say_open:  {type: console, inputs: 2,
+              format: "  hand, trial {0}: opened to {1:.1f}° of the release posture, not closed (no grasp intent)"}
   say_done:  {type: console, inputs: 1, format: "converged: both RMS errors below 2° after {0} trials"}
   say_out:   {type: console, inputs: 1, format: "stopped after {0} trials: the RMS error is not below 2° yet"}
   end:       {type: stop_simulation}
@@ -127,6 +150,14 @@ wires:
   - emg.current -> stimulator -> emg.stim
   - emg.intent -> intent -> grasp.in
   - seq.grasp -> grasp.enable
+  - seq.grasp -> grasp_stim.in1
+  - intent -> intent_on -> grasp_stim.in2
+  - grasp_stim -> hand.grasp
+  - seq.hand_open -> hand.release
+  - hand.grasp_error -> closed_at.in
+  - grasp_stim -> closed_at.trigger
+  - hand.release_error -> opened_at.in
+  - seq.hand_open -> opened_at.trigger
   # report
   - sh_err -> metrics.in1
   - el_err -> metrics.in2
@@ -143,4 +174,11 @@ wires:
   - metrics.trial -> say_done.in1
   - metrics.exhausted -> say_out.trigger
   - metrics.trial -> say_out.in1
+  - grasp.fired_done -> say_hand.trigger
+  - metrics.trial -> say_hand.in1
+  - opened_at -> say_hand.in2
+  - closed_at -> say_hand.in3
+  - grasp.missed_done -> say_open.trigger
+  - metrics.trial -> say_open.in1
+  - opened_at -> say_open.in2
   - metrics.end -> end
