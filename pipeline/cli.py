@@ -402,9 +402,16 @@ def calibrate(graph, subject, rest, maximum, fs, resample, signal, seconds, sett
 @click.option("--set", "set_args", multiple=True, metavar="ASSIGNMENT", help=SET_HELP)
 def scan_command(subject, posture, seed, max_trials, state, restart, trial_graph, dry_run, set_args):
     from .scan import describe_trial, scan     # here: numpy and the engine load only for this command
-    report = scan(subject, posture, seed=seed, max_trials=max_trials, graph=trial_graph, state=state,
-                  restart=restart, write=not dry_run, on_trial=lambda trial: click.echo(describe_trial(trial)),
-                  set_args=list(set_args))
+    from .scan.subject import state_path_of
+    try:
+        report = scan(subject, posture, seed=seed, max_trials=max_trials, graph=trial_graph, state=state,
+                      restart=restart, write=not dry_run, on_trial=lambda trial: click.echo(describe_trial(trial)),
+                      set_args=list(set_args))
+    except KeyboardInterrupt:
+        kept = state or state_path_of(Path(subject), posture)
+        click.echo(f"interrupted: stimulation is off; the trials so far are in {kept}: run the same "
+                   "command again to resume", err=True)
+        raise
     click.echo(report.render())
     if not report.outcome.within:
         raise click.exceptions.Exit(1)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .search import one_pad_away
 from .space import SearchSpace
 from .trials import Candidate
 
@@ -88,13 +89,7 @@ class GreedySearch:
                     best_rms, level, moved = rms, level + step, True
                 if moved:
                     break
-            outside = [p for p in space.usable if p not in pads]
-            options = []
-            if len(pads) < space.sizes[1]:
-                options += [pads | {p} for p in outside]
-            if len(pads) > space.sizes[0]:
-                options += [pads - {p} for p in sorted(pads)]
-            options += [(pads - {p}) | {q} for p in sorted(pads) for q in outside]
+            options = one_pad_away(tuple(sorted(pads)), space.usable, *space.sizes)[1:]
             change = None
             for option in options:
                 rms = yield space.candidate(option, grid[level])
@@ -102,7 +97,7 @@ class GreedySearch:
                     best_rms, change = rms, option
             if change is None:
                 return
-            pads = change
+            pads = set(change)
 
     def _neighbour(self, pad):
         """The pad to the right of `pad` in its row (the left one at the row's end), if usable."""

@@ -180,7 +180,7 @@ class MatrixScan:
         for start in starts:
             current = start
             while True:
-                moves = self._moves(current, usable)
+                moves = one_pad_away(current, usable, fewest, most)
                 per_ma = np.array([effect[:, list(s)].mean(axis=1) for s in moves])
                 amps, rms = self._predict(per_ma, wanted)
                 for s, a, r in zip(moves, amps, rms):
@@ -192,14 +192,15 @@ class MatrixScan:
         for pads, (rms, amp) in sorted(seen.items(), key=lambda item: item[1][0]):
             yield pads, amp
 
-    def _moves(self, pads, usable) -> list:
-        """The set itself and every set one pad away (added, removed or swapped)."""
-        fewest, most = self.space.sizes
-        inside, outside = set(pads), [p for p in usable if p not in pads]
-        moves = [pads]
-        if len(pads) < most:
-            moves += [tuple(sorted(inside | {p})) for p in outside]
-        if len(pads) > fewest:
-            moves += [tuple(sorted(inside - {p})) for p in pads]
-        moves += [tuple(sorted((inside - {p}) | {q})) for p in pads for q in outside]
-        return moves
+
+def one_pad_away(pads: tuple, usable, fewest: int, most: int) -> list:
+    """The set itself and every set one pad away (a pad added, removed or swapped for another),
+    sizes kept within fewest … most; sets as sorted tuples of pad indices."""
+    inside, outside = set(pads), [p for p in usable if p not in pads]
+    moves = [pads]
+    if len(pads) < most:
+        moves += [tuple(sorted(inside | {p})) for p in outside]
+    if len(pads) > fewest:
+        moves += [tuple(sorted(inside - {p})) for p in pads]
+    moves += [tuple(sorted((inside - {p}) | {q})) for p in pads for q in outside]
+    return moves

@@ -11,6 +11,7 @@ from numba import njit
 
 from blocks.control.posture_rms import POSTURES
 from blocks.plant.hand_model import ANATOMY, hand_anatomy, static_posture
+from pipeline.scan.search import one_pad_away
 
 
 class HandModel:
@@ -91,7 +92,7 @@ def global_search(model: HandModel, space, starts: int = 24, seed: int = 0):
         current = tuple(sorted(int(p) for p in rng.choice(pads_all, n, replace=False)))
         value = math.inf
         while True:
-            moves = _neighbours(current, pads_all, fewest, most)
+            moves = one_pad_away(current, pads_all, fewest, most)
             masks = np.zeros((len(moves), len(pads_all)))
             for row, move in enumerate(moves):
                 masks[row, list(move)] = 1.0
@@ -104,13 +105,3 @@ def global_search(model: HandModel, space, starts: int = 24, seed: int = 0):
             best = (value, current, amplitude)
     return best
 
-
-def _neighbours(pads, every, fewest, most):
-    inside, outside = set(pads), [p for p in every if p not in pads]
-    moves = [pads]
-    if len(pads) < most:
-        moves += [tuple(sorted(inside | {p})) for p in outside]
-    if len(pads) > fewest:
-        moves += [tuple(sorted(inside - {p})) for p in pads]
-    moves += [tuple(sorted((inside - {p}) | {q})) for p in pads for q in outside]
-    return moves
