@@ -79,10 +79,10 @@ class ScanReport:
 
 def describe_trial(trial: Trial) -> str:
     """One line per trial: what was stimulated, the error (eq. 15), the MCP and PIP angles."""
-    m = trial.measurement
-    mcp = " ".join(f"{a:.0f}" for a in m.angles[0::2])
-    pip = " ".join(f"{a:.0f}" for a in m.angles[1::2])
-    return (f"trial {trial.number}: {trial.candidate.describe()} -> {m.rms:.2f}° "
+    measured = trial.measurement
+    mcp = " ".join(f"{a:.0f}" for a in measured.angles[0::2])
+    pip = " ".join(f"{a:.0f}" for a in measured.angles[1::2])
+    return (f"trial {trial.number}: {trial.candidate.describe()} -> {measured.rms:.2f}° "
             f"(MCP {mcp}, PIP {pip})")
 
 

@@ -186,6 +186,8 @@ def test_a_candidate_outside_the_envelope_or_the_array_is_never_stimulated():
         world = Counting(trials)
 
         class Proposes:
+            """A search that proposes one candidate, always."""
+
             def propose(self, history, candidate=candidate):
                 return candidate
         with pytest.raises(UserError) as err:
