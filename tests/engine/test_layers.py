@@ -26,7 +26,7 @@ LAYERS = [
     ["pipeline.compiler"],                        # compiled
     ["pipeline.runtime"],                         # run in one process
     ["pipeline.recording.writer", "pipeline.testing"],
-    ["pipeline.replay", "pipeline.calibration"],
+    ["pipeline.replay", "pipeline.calibration", "pipeline.scan"],
     ["pipeline.transport"],                       # sent over zenoh
     ["pipeline.runner"],                          # what `rehabflow run` does
     ["pipeline.cli"],
