@@ -10,6 +10,7 @@ import math
 
 from .block import Param
 from .graph import TOP_KEYS
+from .graph.syntax import PLOT_KINDS
 from .registry import load_library
 
 REF = {"type": "string", "pattern": r"^\$\{[^{}]+\}$", "description": "a ${name} reference"}
@@ -114,6 +115,20 @@ def graph_schema() -> dict:
                                      "description": "hold its last sample, or feed zeros"},
                          "reconnect_s": {"type": "number", "minimum": 0,
                                          "description": "how long a lost node may stay away [s]"}}},
+            "views": {"type": "object", "propertyNames": name,
+                      "description": "the panels a viewer shows (rehabflow run --view, rehabflow view)",
+                      "additionalProperties": {
+                          "type": "object", "additionalProperties": False, "required": ["signals"],
+                          "properties": {
+                              "plot": {"enum": list(PLOT_KINDS),
+                                       "description": "lines, points, events (onset markers), text "
+                                                      "(values as they change), trials (overlaid per trial)"},
+                              "signals": {"type": "array", "minItems": 1,
+                                          "items": {"type": "string", "pattern": r"^[^.].*[^.]$|^[^.]$"},
+                                          "description": "block.port, or a block with one output"},
+                              "threshold": {"type": "number", "description": "a horizontal line at this value"},
+                              "window": {"type": "number", "exclusiveMinimum": 0,
+                                         "description": "seconds of history shown behind the cursor"}}}},
         },
         "required": ["graph", "rate", "blocks"],
         "x-top-level-keys": list(TOP_KEYS),

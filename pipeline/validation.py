@@ -111,6 +111,15 @@ def load_model(source, *, set_args=None, profile=None, frame=None, variables=Non
 
 def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
     """Check a flattened graph; `errors` already found in it are reported with the rest."""
+    model, errors = checked_model(flat, errors)
+    errors.raise_if_any()
+    return model
+
+
+def checked_model(flat: FlatGraph, errors: Diagnostics | None = None) -> tuple[Model, Diagnostics]:
+    """Every check of `validate`, without raising: the Model as far as it could be built (a
+    block whose parameters were refused is missing from it) and every error found, sorted.
+    What a picture of an invalid graph draws, its errors highlighted."""
     errors = errors if errors is not None else Diagnostics()
     blocks = _instantiate(flat, errors)
     connections, driver, tried = _connect(flat, blocks, errors)
@@ -122,10 +131,10 @@ def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
     _block_checks(flat, blocks, driver, unsure | refused, errors)
     order = _sorted_order(blocks, driver, connections, errors)
     nodes = _nodes(flat, blocks, order, driver, connections, errors)
+    _view_ports(flat, blocks, errors)
     errors.sort(flat.files)
-    errors.raise_if_any()
     return Model(flat.name, flat.file, flat.rate, flat.frame, flat.duration, blocks, connections,
-                 driver, order, nodes, flat)
+                 driver, order, nodes, flat), errors
 
 
 # ----------------------------------------------------------------------- parameters
@@ -548,9 +557,14 @@ def _feedthrough_edges(blocks, driver):
     return edges
 
 
+def algebraic_loops(blocks: dict, driver: dict) -> list[list[str]]:
+    """Each loop of direct-feedthrough wires, as the blocks around it (none in a valid graph)."""
+    return _cycles(_feedthrough_edges(blocks, driver), list(blocks))
+
+
 def _sorted_order(blocks, driver, connections, errors) -> list:
     edges = _feedthrough_edges(blocks, driver)
-    cycles = _cycles(edges, list(blocks))
+    cycles = algebraic_loops(blocks, driver)
     for cycle in cycles:
         names = " → ".join(cycle + [cycle[0]])
         first = blocks[cycle[0]]
@@ -706,6 +720,27 @@ def ahead_signals(model: Model, frame: int) -> set:
         if producer.node != model.blocks[dst].node and sends_ahead(producer, model.base_rate, frame):
             out.add(src)
     return out
+
+
+# ---------------------------------------------------------------------------- views
+def _view_ports(flat: FlatGraph, blocks: dict, errors: Diagnostics) -> None:
+    """Each signal of a `views:` entry is an output of its block (its only one, if the view
+    names the block alone). Blocks already reported are skipped."""
+    for view in flat.views:
+        for signal in view.signals:
+            info = blocks.get(signal.block)
+            if info is None:
+                continue
+            outs = [o.name for o in info.outputs]
+            if signal.port is None and len(outs) != 1:
+                errors.add(f"view '{view.name}' shows block '{signal.block}', which has "
+                           f"{len(outs) or 'no'} outputs; name one", signal.loc, block=signal.block,
+                           allowed=one_of(f"{signal.block}.{o}" for o in outs))
+            elif signal.port is not None and signal.port not in outs:
+                errors.add(f"view '{view.name}' shows '{signal.text}', but block '{signal.block}' "
+                           f"({info.cls.type}) has no output '{signal.port}'", signal.loc,
+                           block=signal.block, port=signal.port, allowed=one_of(outs),
+                           hint=did_you_mean(signal.port, outs))
 
 
 # ------------------------------------------------------------------- the resolved graph

@@ -14,6 +14,7 @@ Format (see README "Graph files"):
     wires:    - "a -> b.port -> c"
     nodes:    NODE: [block, ...]
     live:     {deadline_ms: MS, missing: hold | zeros, reconnect_s: S}
+    views:    NAME: {plot: lines | points | events | text | trials, signals: [block.port, ...]}
     # a graph used as a subsystem also declares:
     params:   NAME: DEFAULT          inputs: [PORT, ...]          outputs: [PORT, ...]
 
@@ -35,6 +36,7 @@ The package, in the order a graph is read (`loader` runs the steps):
 - `subsystem_ports`: a subsystem's ports replaced by direct wires
 - `overrides`: `--set` parsed and applied
 - `nodes`: which blocks run in which node
+- `views`: the panels a viewer shows, each a set of signals and a kind of plot
 - `syntax`: the words of the format (top-level keys, live keys, what a name is)
 """
 from .flat import UNRESOLVED, FlatBlock, FlatGraph, Value

@@ -20,6 +20,7 @@ class SubsystemPorts:
     outputs: list
     loc: Loc            # the instance's name, in the graph that includes it
     port_locs: dict     # port name -> where the subsystem file declares it
+    file: str = ""      # the subsystem's graph file, as the instance's type names it
 
 
 @dataclass

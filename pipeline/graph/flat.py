@@ -69,10 +69,13 @@ class Endpoint:
 
 @dataclass(frozen=True)
 class FlatWire:
-    """A wire from an output (`src`) to an input (`dst`)."""
+    """A wire from an output (`src`) to an input (`dst`); `via`: the subsystem ports
+    ((instance, port), outermost first along the wire) it was made through, when subsystem
+    ports were replaced by direct wires."""
 
     src: Endpoint
     dst: Endpoint
+    via: tuple = ()
 
 
 @dataclass
@@ -99,6 +102,10 @@ class FlatGraph:
     #: (an unknown block, a bad element): validation does not call these inputs unconnected
     dangling: list = field(default_factory=list)
     live: dict | None = None          # the live: mapping, checked (keys of LIVE_KEYS)
+    views: list = field(default_factory=list)   # the views: entries, checked (graph.views.ViewSpec)
+    #: subsystem instance -> SubsystemPorts (its file's inputs and outputs), for pictures of
+    #: the graph that draw an instance as one box
+    subsystems: dict = field(default_factory=dict)
 
     # -- editing before validation: every edit returns a new graph, this one stays as read --
     # Replay and calibration change a graph as read from its files (a block's parameters, a

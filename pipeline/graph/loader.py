@@ -4,7 +4,7 @@ The steps, in order, each in its own module and all adding to one `Assembly`: th
 read and its own settings checked (here: graph, rate, frame, duration; `live`); its `profile`;
 its blocks and subsystems expanded (`subsystems`) with their `wires`; the subsystem ports
 eliminated (`subsystem_ports`); the `--set` block parameters applied (`overrides`); its
-`nodes`. Every mistake that still leaves a graph to check is collected, to be reported at once.
+`nodes`; its `views`. Every mistake that still leaves a graph to check is collected, to be reported at once.
 """
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ from .subsystems import expand_graph
 from .subsystem_ports import eliminate_subsystem_ports
 from .syntax import TOP_KEYS
 from .toplevel import checked_top_level, declared_params
+from .views import read_views
 from .yamlsource import Document
 
 
@@ -79,6 +80,7 @@ def _load_top(assembly: Assembly, source, variables: dict, overrides: dict, prof
     eliminate_subsystem_ports(assembly)
     apply_overrides(assembly)
     nodes, node_locs = read_nodes(assembly, doc, data)
+    views = read_views(assembly, doc, data)
     if settings.rate is None:
         return None
     applied = {**variables, **assembly.overrides}
@@ -92,7 +94,8 @@ def _load_top(assembly: Assembly, source, variables: dict, overrides: dict, prof
         files=assembly.files, doc=str(data.get("doc") or ""),
         locs={key: doc.key_loc((key,)) for key in data},
         overrides=[f"{target}={value.value!r}" for target, value in applied.items()],
-        dangling=assembly.dangling, live=settings.live)
+        dangling=assembly.dangling, live=settings.live, views=views,
+        subsystems=dict(assembly.subsystem_ports))
 
 
 def _graph_mapping(errors: Diagnostics, doc: Document) -> dict:

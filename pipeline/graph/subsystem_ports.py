@@ -33,7 +33,8 @@ def _eliminate(assembly: Assembly, key: tuple, reported: set) -> None:
                             notes=[f"also driven at {incoming[0].dst.loc}"],
                             hint="a port has exactly one driver; use a sum to combine signals")
     if incoming:
-        rest.extend(FlatWire(incoming[0].src, wire.dst) for wire in outgoing)
+        rest.extend(FlatWire(incoming[0].src, wire.dst, incoming[0].via + (key,) + wire.via)
+                    for wire in outgoing)
     elif key in reported:
         assembly.dangling.extend(wire.dst for wire in outgoing)
     elif outgoing:

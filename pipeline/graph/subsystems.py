@@ -128,7 +128,7 @@ def _add_subsystem(assembly: Assembly, doc: Document, path: tuple, name: str, ty
     ins, outs = port_names(assembly.errors, sub, sub.data)
     port_locs = {port: sub.loc((key, i)) for key, ports in (("inputs", ins), ("outputs", outs))
                  for i, port in enumerate(ports)}
-    assembly.subsystem_ports[name] = SubsystemPorts(ins, outs, doc.key_loc(path), port_locs)
+    assembly.subsystem_ports[name] = SubsystemPorts(ins, outs, doc.key_loc(path), port_locs, type_name)
     expand_graph(assembly, sub, sub.data, prefix=name + ".",
                  scope=Scope(values, run_options_scope(scope), f"subsystem {name}"),
                  stack=stack + [(str(file), type_loc)])
