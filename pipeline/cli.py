@@ -103,10 +103,18 @@ def validate(graphs, set_args, profile):
 @click.option("--in-process", is_flag=True, help="run every node in this process, without zenoh")
 @click.option("--zenoh", "over_zenoh", is_flag=True, help="one process per node over zenoh, even for one node")
 @click.option("--threads", is_flag=True, help="over zenoh, but every node in a thread of this process")
+@click.option("--view", is_flag=True, help="show the session in a rerun viewer (spawned; its server on 127.0.0.1)")
+@click.option("--rrd", type=click.Path(), metavar="FILE.rrd", help="save the same view to a rerun file")
+@click.option("--view-serve", type=int, metavar="PORT",
+              help="serve the view over gRPC for rerun viewers to connect to (0: a free port)")
+@click.option("--view-bind", default="127.0.0.1", show_default=True, metavar="ADDRESS",
+              help="where --view-serve listens")
+@click.option("--foxglove", is_flag=True, help="with --record: also write channels Foxglove and other MCAP viewers plot")
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
 def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
-        in_process, over_zenoh, threads, quiet):
+        in_process, over_zenoh, threads, view, rrd, view_serve, view_bind, foxglove, quiet):
     from .runner import run as run_graph
+    from .view.sinks import Targets
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
                                       ("--threads", threads)) if flag]
     if len(chosen) > 1:
@@ -114,9 +122,11 @@ def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, r
     placement = {"--in-process": "in-process", "--zenoh": "processes", "--threads": "threads"}.get(
         chosen[0] if chosen else "", "auto")
     record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
+    targets = Targets(spawn=view, rrd=Path(rrd) if rrd else None, serve_port=view_serve, bind=view_bind)
     report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
                        taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
-                       record_taps=record_set, placement=placement, argv=sys.argv[1:])
+                       record_taps=record_set, placement=placement, argv=sys.argv[1:], view=targets,
+                       foxglove=foxglove)
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)
@@ -146,7 +156,22 @@ def run_summary(report, show_taps: bool) -> list[str]:
     if report.recorder:
         path = report.recorder.path
         lines.append(f"recorded {len(report.recorder.taps)} signals to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    if report.viewer:
+        lines.append(view_summary(report.viewer))
     return lines
+
+
+def view_summary(viewer) -> str:
+    """The line `rehabflow run` prints about --view / --rrd / --view-serve."""
+    where = [w for w, on in (("a viewer", viewer.targets.spawn), (f"{viewer.url}", viewer.url),
+                             (f"{viewer.targets.rrd}", viewer.targets.rrd)) if on]
+    text = (f"viewed {len(viewer.layout.signals())} signals in {len(viewer.layout.panels)} panels "
+            f"({', '.join(where)})")
+    if viewer.dropped:
+        text += f"; the viewer fell behind: {viewer.dropped} batches were not shown"
+    if viewer.failure is not None:
+        text += f"; viewing stopped: {viewer.failure}"
+    return text
 
 
 def parse_speed(text) -> float | None:

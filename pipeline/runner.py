@@ -1,8 +1,9 @@
 """Running a graph the way `rehabflow run` does, as a library call a notebook can make.
 
 `run(graph, ...)` validates the graph, sets up what the run should keep (taps, an .npz, an
-MCAP recording), places its nodes (one process per node over zenoh, threads, or all in this
-process) and runs it; the `RunReport` it returns holds the result and what the command prints.
+MCAP recording, a rerun view), places its nodes (one process per node over zenoh, threads, or
+all in this process) and runs it; the `RunReport` it returns holds the result and what the
+command prints. `listeners` see every tapped frame as it comes (a progress bar, say).
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ class RunReport:
     recorder: Recorder | None = None
     session: str | None = None        # the zenoh session id (None in-process)
     nodes: int = 1
+    viewer: object | None = None      # the ViewListener of --view / --rrd
 
     @property
     def simulated_seconds(self) -> float:
@@ -53,7 +55,7 @@ class RunReport:
 def run(graph: str | Path | dict | Model, *, duration: float | None = None, frame: int | None = None,
         set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
         speed: float | None = None, changes=(), record: str | Path | None = None, record_taps=(),
-        placement: str = "auto", argv=()) -> RunReport:
+        placement: str = "auto", argv=(), view=None, listeners=(), foxglove: bool = False) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
@@ -61,7 +63,10 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     when saving); save: an .npz to write them to; speed: pace at this multiple of real time
     (None: as fast as possible); changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path,
     or "auto" for recordings/<graph>-<time>.mcap; record_taps: the signals to record (default:
-    all); placement: one of PLACEMENTS; argv: the command line, kept in the recording.
+    all); placement: one of PLACEMENTS; argv: the command line, kept in the recording;
+    view: a pipeline.view.sinks.Targets (a spawned viewer, a gRPC server, an .rrd) to show the
+    graph's layout in rerun; listeners: more runtime Listeners, given every tapped frame;
+    foxglove: the recording also gets channels Foxglove and other MCAP viewers decode.
     """
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
@@ -84,17 +89,19 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         path = default_path(model.name) if record == "auto" else Path(record)
         run_info = {"set": list(set_args), "profile": profile, "frame": frame, "duration": seconds,
                     "speed": speed, "changes": list(changes), "argv": list(argv)}
-        recorder = Recorder(path, model, run_info, taps=recorded)
-    elif record_taps:
-        raise UserError("--record-taps needs --record")
-    wanted = set(saved) | set(recorder.taps if recorder else [])
+        recorder = Recorder(path, model, run_info, taps=recorded, foxglove=foxglove)
+    elif record_taps or foxglove:
+        raise UserError(f"{'--record-taps' if record_taps else '--foxglove'} needs --record")
+    viewer = _viewer(model, view, speed)
+    wanted = set(saved) | set(recorder.taps if recorder else []) | set(viewer.taps if viewer else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement)
+    others = [listener for listener in (viewer, *listeners) if listener is not None]
     if where == "in-process":
         session = Session(model, taps=kept, frame=frame)
         startup = time.perf_counter() - t0
         result = session.run(samples, speed=speed, changes=scheduled, keep=bool(save or taps),
-                             listeners=[recorder] if recorder else [])
+                             listeners=([recorder] if recorder else []) + others)
         report = RunReport(model, result, session.frame, startup, dict(session.startup), where)
     else:
         if isinstance(graph, (dict, Model)):
@@ -104,15 +111,23 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
             frame_option=frame, threads=where == "threads",
-            live=LiveOptions.from_graph(model.flat.live, speed))
+            live=LiveOptions.from_graph(model.flat.live, speed), listeners=others)
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
-    report.saved, report.recorder = saved, recorder
+    report.saved, report.recorder, report.viewer = saved, recorder, viewer
     if save:
         report.save_path = Path(save)
         report.save_path.parent.mkdir(parents=True, exist_ok=True)
         result.save(report.save_path, names={f"{b}.{p}" for b, p in saved})
     return report
+
+
+def _viewer(model: Model, view, speed):
+    """The listener that shows the run in rerun, if asked (rerun loads only then)."""
+    if view is None or not view.any:
+        return None
+    from .view.listener import ViewListener      # here: it imports rerun (~0.5 s)
+    return ViewListener(model, view, paced=speed is not None)
 
 
 def _placement(model: Model, placement: str) -> str:

@@ -58,10 +58,11 @@ class Collector(Participant):
     kind = "observer"
     paces = False         # it only collects: no need for the live go
 
-    def __init__(self, plan: RunPlan, taps, recorder=None, **kw):
+    def __init__(self, plan: RunPlan, taps, recorder=None, listeners=(), **kw):
         super().__init__(plan, OBSERVER, **kw)
         self.taps = list(taps)
         self.recorder = recorder
+        self.listeners = list(listeners)      # runtime Listeners: each frame as it comes in
         self.frames = {sig: [] for sig in self.taps}           # seq order
         self.inputs: list[InputPort] = []
         self.gaps = 0
@@ -101,6 +102,9 @@ class Collector(Participant):
                                                   f"{inp.last_seq + 1}…{f.seq - 1})")
         inp.last_seq = f.seq
         self.frames[inp.port.signal].append(f)
+        for listener in self.listeners:
+            k0, n = self.plan.windows[f.seq] if f.seq < len(self.plan.windows) else (0, 0)
+            listener.frame(k0, n, {inp.port.signal: (f.first, f.data)})
         if self.recorder is not None:
             self._record(inp, f, payload)
         self._advance()
@@ -262,7 +266,7 @@ class Launcher:
     def __init__(self, model, *, graph: str, samples: int, taps=(), recorder=None, speed=None,
                  changes=(), change_texts=(), set_args=(), profile=None, frame_option=None,
                  threads: bool = False, session: str | None = None, live: LiveOptions | None = None,
-                 log=None):
+                 log=None, listeners=()):
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
@@ -273,6 +277,7 @@ class Launcher:
         self.frame = self.plan.frame
         self.taps = list(taps)
         self.recorder = recorder
+        self.listeners = list(listeners)
         self.threads = threads
         self.argv_common = _common_args(graph, samples, frame_option, set_args, profile, change_texts, speed)
         self.startup = {"compile_seconds": 0.0, "cached": True}
@@ -292,16 +297,18 @@ class Launcher:
         """Open the launcher's session, start every node, wait until all have joined."""
         port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{port}"
-        wait_for = [OBSERVER] if (self.taps or self.recorder) else []
+        wait_for = [OBSERVER] if (self.taps or self.recorder or self.listeners) else []
         # nobody waits for (or asks credit of) an observer that collects nothing; it still
         # watches the nodes
-        self.collector = Collector(self.plan, self.taps, self.recorder, listen=[self.endpoint],
-                                   log=lambda t: self._log(t), managed=True)
+        self.collector = Collector(self.plan, self.taps, self.recorder, listeners=self.listeners,
+                                   listen=[self.endpoint], log=lambda t: self._log(t), managed=True)
         self.collector.open()
         self.collector.declare()
         if self.recorder is not None:
             self.recorder.session_id = self.session_id
             self.recorder.start(self.plan.frame)
+        for listener in self.listeners:
+            listener.begin(None)
         self.collector.announce()
         self.node_endpoints = {n: f"tcp/127.0.0.1:{free_port()}" for n in self.model.nodes}
         self._session_file = sessions.write(
@@ -434,6 +441,8 @@ class Launcher:
             self._escalate()
         if self.recorder is not None and self.recorder.started:
             self.recorder.end(result)
+        for listener in self.listeners:
+            listener.end(result)
         if c is not None:
             c.close()
         sessions.remove(self._session_file)

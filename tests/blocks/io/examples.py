@@ -23,12 +23,16 @@ def _recording() -> str:
 
 
 RECORDING = _recording()
+VIEW_FILE = str(Path(tempfile.mkdtemp(prefix="rehabflow-examples-")) / "view.rrd")
 k = np.arange(N)
 
 EXAMPLES = {
     "console": [dict(params={"inputs": 1, "format": "{k}: {0:.3f}"},
                      inputs={"trigger": (k % 17 == 0).astype(float), "in1": np.sin(k / 7.0)},
                      rate=1000.0, samples=N)],
+    "rerun_view": [dict(params={"inputs": 2, "file": VIEW_FILE, "names": ["sine", "flag"]},
+                        inputs={"in1": np.sin(k / 7.0), "in2": (k % 17 == 0).astype(float)},
+                        rate=1000.0, samples=N)],
     "recorded_signal": [dict(params={"recording": RECORDING, "signals": {"out": "noise.out"}},
                              rate=1000.0, samples=N),
                         dict(params={"recording": RECORDING, "signals": {"out": "slow.out"}},
