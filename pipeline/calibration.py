@@ -33,6 +33,7 @@ import yaml
 from .errors import Diagnostics, Loc, UserError, one_of
 from .graph import FlatGraph, load_graph
 from .registry import load_library
+from .progress import SampleProgress
 from .runtime import Session
 from .validation import validate
 
@@ -98,11 +99,12 @@ class Calibration:
 def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = None,
               resample: bool = False, signal: str | None = None, seconds: float = 5.0,
               settle: float = 1.0, min_ratio: float = 3.0, with_stim: bool = False,
-              write: bool = True, set_args=None) -> Calibration:
+              write: bool = True, set_args=None, progress=None) -> Calibration:
     """Measure EMG_0 and EMG_Max with `graph` for the subject profile `subject`, and write them.
 
     rest / maximum: recordings of the two phases; without them the graph's synthetic subject
     performs them (for `seconds` each). The first `settle` seconds of each phase are discarded.
+    progress(samples measured so far), if given, is called as the phases run.
     """
     profile = Path(subject)
     if not profile.is_file():
@@ -127,7 +129,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
             else:
                 flat, samples, described = _recorded_phase(flat, Path(source), fs, resample, signal,
                                                            Path(scratch))
-            phases.append(_measure(flat, envelope, samples, settle, name, described))
+            phases.append(_measure(flat, envelope, samples, settle, name, described, progress))
     result = Calibration(profile, ".".join(envelope), phases[0], phases[1])
     _check_plausible(result, min_ratio)
     result.previous = read_keys(profile, (REST_KEY, MAX_KEY))
@@ -215,9 +217,11 @@ def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
     return out
 
 
-def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str) -> Phase:
+def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str,
+             progress=None) -> Phase:
     model = validate(flat)
-    result = Session(model, taps=[envelope]).run(samples)
+    listeners = [SampleProgress(progress)] if progress else []
+    result = Session(model, taps=[envelope]).run(samples, listeners=listeners)
     data = result.signals[".".join(envelope)]
     rate = result.rates[".".join(envelope)]
     data = data.reshape(len(data), -1)

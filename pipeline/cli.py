@@ -113,6 +113,7 @@ def validate(graphs, set_args, profile):
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
 def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, record, record_taps,
         in_process, over_zenoh, threads, view, rrd, view_serve, view_bind, foxglove, quiet):
+    from .progress import progress_bar
     from .runner import run as run_graph
     from .view.sinks import Targets
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
@@ -123,10 +124,11 @@ def run(graph, duration, frame, set_args, profile, save, taps, speed, changes, r
         chosen[0] if chosen else "", "auto")
     record_set = [t.strip() for t in (record_taps or "").split(",") if t.strip()]
     targets = Targets(spawn=view, rrd=Path(rrd) if rrd else None, serve_port=view_serve, bind=view_bind)
-    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
-                       taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
-                       record_taps=record_set, placement=placement, argv=sys.argv[1:], view=targets,
-                       foxglove=foxglove)
+    with progress_bar(f"running {Path(graph).name}", quiet) as advance:
+        report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile,
+                           taps=taps, save=save, speed=parse_speed(speed), changes=changes, record=record,
+                           record_taps=record_set, placement=placement, argv=sys.argv[1:], view=targets,
+                           foxglove=foxglove, progress=advance)
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)
@@ -242,13 +244,20 @@ def inspect(recording, no_graph):
         click.echo(rec.attachments[graph_file].decode().rstrip())
 
 
-@cli.command(help="Export a recording's signals as .npz or CSV files.")
+@cli.command(help="Export a recording's signals as .npz or CSV files, as an MCAP file of channels "
+                   "Foxglove and other MCAP viewers plot (foxglove), or as a rerun file (rrd).")
 @click.argument("recording", type=click.Path())
-@click.option("--format", "fmt", type=click.Choice(["npz", "csv"]), default="npz", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["npz", "csv", "foxglove", "rrd"]), default="npz",
+              show_default=True)
 @click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="only these signals")
-@click.option("-o", "--output", type=click.Path(), help="output file (npz) or folder (csv)")
-def export(recording, fmt, taps, output):
+@click.option("-o", "--output", type=click.Path(), help="output file (npz, foxglove, rrd) or folder (csv)")
+@click.option("--max-rate", type=float, metavar="HZ", help="foxglove: at most this many samples per second per signal")
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
+def export(recording, fmt, taps, output, max_rate, quiet):
     from .recording.export import default_output, selected, write_csv, write_npz
+    if fmt in ("foxglove", "rrd"):
+        _export_streamed(recording, fmt, taps, output, max_rate, quiet)
+        return
     rec = _load_recording(recording)
     names = selected(rec, taps)
     out = Path(output) if output else default_output(recording, fmt)
@@ -260,6 +269,105 @@ def export(recording, fmt, taps, output):
         return
     write_csv(rec, out, names)
     click.echo(f"wrote {len(names)} CSV files to {out}/")
+
+
+def _export_streamed(recording, fmt, taps, output, max_rate, quiet):
+    """export --format foxglove / rrd: the recording read chunk by chunk, never whole."""
+    from .progress import progress_bar
+    stem = Path(recording).with_suffix("")
+    out = Path(output) if output else Path(f"{stem}-foxglove.mcap" if fmt == "foxglove" else f"{stem}.rrd")
+    with progress_bar(f"exporting {Path(recording).name}", quiet) as advance:
+        if fmt == "foxglove":
+            from .recording.foxglove import export_foxglove
+            messages, scan = export_foxglove(recording, out, taps, max_rate=max_rate, progress=advance)
+            warning = f"{recording}: {scan.describe()}; exported as far as it goes" if scan.damaged else ""
+            what = f"{messages} JSON messages (one per sample)"
+        else:
+            if taps or max_rate:
+                raise UserError("--format rrd writes the recording's layout; --tap and --max-rate are for "
+                                "the other formats", hint="rehabflow view REC.mcap --rrd FILE --from S --to S")
+            from .view.convert import convert
+            from .view.sinks import Targets
+            done = convert(recording, Targets(rrd=out), full=True, progress=advance)
+            done.close()
+            warning = done.warning
+            what = f"{len(done.layout.signals())} signals in {len(done.layout.panels)} panels"
+    if warning:
+        click.echo(f"warning: {warning}", err=True)
+    click.echo(f"wrote {what} to {out}")
+
+
+@cli.command(help="Show a recording in rerun with the layout of its graph: the native viewer (spawned, "
+                   "its server on 127.0.0.1), or --web: the web viewer served on 127.0.0.1 for a "
+                   "browser. Long recordings are shown as a min/max overview (see --max-points).")
+@click.argument("recording", type=click.Path())
+@click.option("--web", is_flag=True, help="serve the web viewer and print its address (until Ctrl-C)")
+@click.option("--web-port", type=int, default=9090, show_default=True, help="the web viewer's port (0: a free one)")
+@click.option("--port", "grpc_port", type=int, default=0, help="the gRPC server's port for --web (default: a free one)")
+@click.option("--bind", default="127.0.0.1", show_default=True, metavar="ADDRESS",
+              help="where the web viewer and its gRPC server listen")
+@click.option("--rrd", type=click.Path(), metavar="FILE.rrd", help="also save what is shown to a rerun file")
+@click.option("--from", "start", type=float, metavar="S", help="from this time of the sample clock, s")
+@click.option("--to", "end", type=float, metavar="S", help="up to this time, s")
+@click.option("--max-points", type=int, default=10_000_000, show_default=True,
+              help="above this many scalars, show a min/max overview")
+@click.option("--full", is_flag=True, help="every sample, however long the recording")
+@click.option("--serve-seconds", type=float, hidden=True)
+@click.option("-q", "--quiet", is_flag=True, help="print only errors and warnings")
+def view(recording, web, web_port, grpc_port, bind, rrd, start, end, max_points, full, serve_seconds, quiet):
+    from .progress import progress_bar
+    from .view.convert import convert
+    from .view.sinks import Targets, grpc_url
+    viewer = None
+    if web:
+        from .view.webviewer import WebViewer
+        viewer = WebViewer(bind, web_port)
+    targets = Targets(spawn=not web, rrd=Path(rrd) if rrd else None,
+                      serve_port=grpc_port if web else None, bind=bind)
+    with progress_bar(f"converting {Path(recording).name}", quiet) as advance:
+        if viewer is not None:   # the address first: the page can load while the data comes
+            targets.serve_port = grpc_port or _free_port()
+            click.echo(f"open {viewer.url(grpc_url(targets))}")
+            sys.stdout.flush()
+        done = convert(recording, targets, start=start, end=end, max_points=max_points, full=full,
+                       progress=advance)
+    if done.warning:
+        click.echo(f"warning: {done.warning}", err=True)
+    if not quiet:
+        how = (f"overview: min/max over {done.bucket_seconds * 1000:.3g} ms buckets" if done.bucket_seconds
+               else "every sample")
+        click.echo(f"{recording}: {len(done.layout.signals())} signals in {len(done.layout.panels)} panels, "
+                   f"{done.duration:.2f} s of sample clock ({how}); first data after {done.first_sent or 0:.2f} s")
+    if viewer is None:
+        done.close()
+        return
+    try:
+        _serve_until_interrupted(serve_seconds)
+    finally:
+        done.close()
+        viewer.close()
+
+
+def _free_port() -> int:
+    from .transport.config import free_port
+    return free_port()
+
+
+def _serve_until_interrupted(seconds) -> None:
+    """Keep serving until Ctrl-C or SIGTERM (or for `seconds`, in tests)."""
+    import signal
+    import threading
+    import time
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        deadline = None if seconds is None else time.monotonic() + seconds
+        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            stop.wait(0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @cli.command(help="Rewrite a recording cut short by a crash, whole and with an index.")
@@ -309,7 +417,9 @@ def diff(a, b, tolerance):
               help="record the replay too")
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
-def replay(recording, graph, maps, speed, set_args, record, frame):
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
+def replay(recording, graph, maps, speed, set_args, record, frame, quiet):
+    from .progress import SampleProgress, progress_bar
     from .recording.writer import default_path
     from .replay import plan_replay, replay_run_info, run_replay
     pace = parse_speed(speed)
@@ -326,8 +436,10 @@ def replay(recording, graph, maps, speed, set_args, record, frame):
     path = None
     if record is not None:
         path = default_path(model.name) if record == "auto" else Path(record)
-    outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
-                         run_info=replay_run_info(recording, rec, graph, maps, set_args, speed))
+    with progress_bar(f"replaying {Path(recording).name}", quiet, total=plan.samples) as advance:
+        outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
+                             run_info=replay_run_info(recording, rec, graph, maps, set_args, speed),
+                             listeners=[SampleProgress(advance)])
     result = outcome.run
     sim = result.samples / model.base_rate
     click.echo(f"replayed {result.samples} samples ({sim:g} s) through {plan.graph_label} in "
@@ -401,12 +513,16 @@ def schema(output):
 @click.option("--with-stim", is_flag=True, help="keep the graph's stimulation on while measuring")
 @click.option("--dry-run", is_flag=True, help="show the measurement; do not write the profile")
 @click.option("--set", "set_args", multiple=True, metavar="ASSIGNMENT", help=SET_HELP)
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 def calibrate(graph, subject, rest, maximum, fs, resample, signal, seconds, settle, min_ratio,
-              with_stim, dry_run, set_args):
+              with_stim, dry_run, set_args, quiet):
     from .calibration import calibrate as measure
-    result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
-                     signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
-                     with_stim=with_stim, write=not dry_run, set_args=list(set_args))
+    from .progress import progress_bar
+    with progress_bar("calibrating (rest, then maximum)", quiet, total=None) as advance:
+        result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
+                         signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
+                         with_stim=with_stim, write=not dry_run, set_args=list(set_args),
+                         progress=advance)
     click.echo(result.render())
 
 

@@ -77,10 +77,11 @@ def replay_run_info(recording, rec: Recording, graph, maps, set_args, speed) -> 
 
 
 def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, frame: int | None = None,
-               record_to=None, run_info: dict | None = None) -> ReplayResult:
+               record_to=None, run_info: dict | None = None, listeners=()) -> ReplayResult:
     """Run a planned replay (with the recorded parameter changes) and compare its outputs with
     the recording. frame: samples per frame (default: the graph's; as fast as possible on one
-    node, 0.5 s of samples; results never depend on it)."""
+    node, 0.5 s of samples; results never depend on it); listeners: more runtime Listeners
+    (a progress bar)."""
     model = plan.model
     if frame is None and speed is None and len(model.nodes) == 1:
         frame = max(model.frame, int(round(0.5 * model.base_rate)))
@@ -89,7 +90,7 @@ def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, fra
     if record_to is not None:
         recorder = Recorder(Path(record_to), model, run_info or {}, taps=taps)
     result = Session(model, taps=taps, frame=frame).run(plan.samples, speed=speed, changes=rec.changes,
-                                                        listeners=[recorder] if recorder else [])
+                                                        listeners=([recorder] if recorder else []) + list(listeners))
     compared, differing = compare_with_recording(rec, result.signals)
     return ReplayResult(plan, result, compared, differing, recorder.path if recorder else None)
 

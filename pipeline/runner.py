@@ -14,6 +14,7 @@ from pathlib import Path
 from .changes import ParamChange
 from .errors import Loc, UserError, did_you_mean, one_of
 from .graph import parse_value_text
+from .progress import SampleProgress
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
@@ -55,7 +56,8 @@ class RunReport:
 def run(graph: str | Path | dict | Model, *, duration: float | None = None, frame: int | None = None,
         set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
         speed: float | None = None, changes=(), record: str | Path | None = None, record_taps=(),
-        placement: str = "auto", argv=(), view=None, listeners=(), foxglove: bool = False) -> RunReport:
+        placement: str = "auto", argv=(), view=None, listeners=(), foxglove: bool = False,
+        progress=None) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
@@ -66,7 +68,8 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     all); placement: one of PLACEMENTS; argv: the command line, kept in the recording;
     view: a pipeline.view.sinks.Targets (a spawned viewer, a gRPC server, an .rrd) to show the
     graph's layout in rerun; listeners: more runtime Listeners, given every tapped frame;
-    foxglove: the recording also gets channels Foxglove and other MCAP viewers decode.
+    foxglove: the recording also gets channels Foxglove and other MCAP viewers decode;
+    progress: called with the fraction of the run done, now and then (a progress bar).
     """
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
@@ -96,7 +99,8 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     wanted = set(saved) | set(recorder.taps if recorder else []) | set(viewer.taps if viewer else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement)
-    others = [listener for listener in (viewer, *listeners) if listener is not None]
+    ticker = SampleProgress(lambda done: progress(done / samples)) if progress and samples else None
+    others = [listener for listener in (viewer, ticker, *listeners) if listener is not None]
     if where == "in-process":
         session = Session(model, taps=kept, frame=frame)
         startup = time.perf_counter() - t0

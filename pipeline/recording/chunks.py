@@ -78,10 +78,13 @@ def _decompressed(chunk: Chunk) -> bytes:
     raise ValueError(f"unknown chunk compression {chunk.compression!r}")
 
 
-def records(path: Path, scan: Scan):
+def records(path: Path, scan: Scan, progress=None):
     """Every record of an MCAP file in order, chunks opened, damaged chunks skipped; stops
-    quietly (noting why in `scan`) where a truncated file ends."""
+    quietly (noting why in `scan`) where a truncated file ends. progress(fraction of the file
+    read so far), if given, is called after each chunk."""
     with open(path, "rb") as f:
+        size = max(f.seek(0, 2), 1)
+        f.seek(0)
         reader = StreamReader(f, emit_chunks=True, record_size_limit=1 << 30)
         try:
             for record in reader.records:
@@ -89,6 +92,8 @@ def records(path: Path, scan: Scan):
                     yield record
                     continue
                 scan.chunks += 1
+                if progress is not None:
+                    progress(f.tell() / size)
                 try:
                     inner = chunk_records(record)
                 except (CRCValidationError, McapError, ValueError, struct.error):

@@ -21,9 +21,10 @@ from mcap.writer import CompressionType, Writer
 
 from ..changes import ParamChange
 from ..errors import Loc, UserError
-from ..frames import encode, signal_key
+from ..frames import decode, encode, signal_key
 from ..runtime import Listener
 from ..validation import plain_value, resolved_graph
+from .foxglove import FoxgloveChannels
 from .format import (FRAME_LAYOUT, MESSAGE_ENCODING, PARAMS_TOPIC, PROFILE, RECORDING_FORMAT,
                      SCHEMA_ENCODING, SCHEMA_NAME, versions)
 
@@ -52,8 +53,11 @@ class Recorder(Listener):
 
     def __init__(self, path, model, run_info: dict | None = None, taps=None, session_id: str = "local",
                  compression: str = "zstd", flush_seconds: float = 0.5,
-                 message_seconds: float = 1.0, chunk_size: int = 1 << 20):
-        """taps: the signals to record ((block, port) pairs); None records every block output."""
+                 message_seconds: float = 1.0, chunk_size: int = 1 << 20, foxglove: bool = False):
+        """taps: the signals to record ((block, port) pairs); None records every block output;
+        foxglove: also write each signal's samples as JSON, which Foxglove and other MCAP viewers
+        plot (pipeline/recording/foxglove.py; one message per sample, so it costs the writer
+        thread a few µs per sample)."""
         self.path = Path(path)
         self.model = model
         self.taps = list(taps) if taps is not None else model.signals()
@@ -82,6 +86,8 @@ class Recorder(Listener):
         self._failure: BaseException | None = None
         self.samples = 0
         self.messages = 0
+        self.foxglove = foxglove
+        self._foxglove = None
 
     # -- Listener --
     def begin(self, session) -> None:
@@ -118,6 +124,10 @@ class Recorder(Listener):
             topic=f"rehabflow/{self.session_id}/{PARAMS_TOPIC}", message_encoding="json",
             schema_id=params_schema, metadata={})
         self._write_metadata(frame)
+        if self.foxglove:
+            signals = {f"{b}.{p}": (self.model.signal_rate((b, p)), self.model.blocks[b].out_widths[p])
+                       for b, p in taps}
+            self._foxglove = FoxgloveChannels(w, signals, time.time_ns())
         self._started = True
         self._thread = threading.Thread(target=self._write_loop, name="rehabflow-recorder", daemon=True)
         self._thread.start()
@@ -240,6 +250,8 @@ class Recorder(Listener):
                                  publish_time=int(round(first / rate * 1e9)), data=message,
                                  sequence=seq & 0xFFFFFFFF)
         self.messages += 1
+        if self._foxglove is not None:
+            self._foxglove.add(f"{sig[0]}.{sig[1]}", first, decode(message, copy=False).data)
 
 
 def _common_root(paths: list[str]) -> str:

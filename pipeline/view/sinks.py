@@ -53,10 +53,11 @@ def open_stream(targets: Targets, application: str, recording_id: str, blueprint
             raise UserError(f"cannot create {path.parent}: {exc.strerror}", loc=Loc(str(path))) from None
         sinks.append(rr.FileSink(str(path)))
     if targets.serve_port is not None:
-        port = targets.serve_port or free_port()
-        sinks.append(rr.GrpcServerSink(bind_ip=targets.bind, port=port,
+        if not targets.serve_port:
+            targets.serve_port = free_port()
+        sinks.append(rr.GrpcServerSink(bind_ip=targets.bind, port=targets.serve_port,
                                        server_memory_limit=targets.server_memory_limit))
-        url = f"rerun+http://{_host(targets.bind)}:{port}/proxy"
+        url = grpc_url(targets)
     if targets.spawn:
         sinks.append(rr.GrpcSink(spawn_viewer(targets.memory_limit)))
     stream = rr.RecordingStream(application, recording_id=recording_id)
@@ -105,6 +106,11 @@ def _accepts(host: str, port: int) -> bool:
             return True
     except OSError:
         return False
+
+
+def grpc_url(targets: Targets) -> str:
+    """The url a viewer on this machine connects to for the gRPC server of `targets`."""
+    return f"rerun+http://{_host(targets.bind)}:{targets.serve_port}/proxy"
 
 
 def _host(bind: str) -> str:
