@@ -484,6 +484,22 @@ def blocks_show(type_name):
     click.echo(render_documentation(types[type_name]))
 
 
+@cli.command(help="Draw a graph as a picture like the paper's block diagrams (SVG or PNG): blocks with "
+                   "their ports, wires, subsystems (--expand to open them), rates by colour, nodes as "
+                   "bands, zenoh hops dashed, algebraic loops and errors in red.")
+@click.argument("graph", type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(), metavar="FILE.svg|FILE.png")
+@click.option("--expand", multiple=True, metavar="INSTANCE|all", help="draw this subsystem instance opened (repeatable)")
+@_graph_options
+def draw(graph, output, expand, set_args, profile):
+    from .draw import draw as draw_graph
+    diagram = draw_graph(graph, output, expand=expand, set_args=set_args, profile=profile)
+    click.echo(f"drew {diagram.name} to {output}" + (f" with {len(diagram.errors)} error(s) highlighted"
+                                                    if diagram.errors else ""))
+    if diagram.errors:
+        raise UserError(diagram.errors)
+
+
 @cli.command(help="Print the JSON Schema of graph files (for editor completion).")
 @click.option("-o", "--output", type=click.Path(), help="write to this file instead of stdout")
 def schema(output):
