@@ -370,6 +370,24 @@ def _serve_until_interrupted(seconds) -> None:
         signal.signal(signal.SIGTERM, previous)
 
 
+@cli.command(help="Write the figures of a reach-to-grasp training session (tracking error and RMS per "
+                   "trial, angle vs desired, stimulation with α and the grasp) as PNG, and index.html "
+                   "showing them with the session's provenance. Needs the report extra (matplotlib).")
+@click.argument("recording", type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(), metavar="DIR")
+@click.option("--trials", metavar="N,M,…", help="trials whose angles are drawn (default: first, middle, last)")
+def report(recording, output, trials):
+    from .report import write_report
+    try:
+        chosen = [int(t) for t in trials.split(",")] if trials else None
+    except ValueError:
+        raise UserError(f"--trials {trials}: expected trial numbers, e.g. 1,4,9") from None
+    done = write_report(recording, output, chosen)
+    rms = ", ".join(f"{j.label} {j.rms()[-1]:.2f}°" for j in done.session.joints)
+    click.echo(f"{done.session.trials} trials; last RMS {rms} (target {done.session.target:g}°)")
+    click.echo(f"wrote {len(done.figures)} figures and {done.page}")
+
+
 @cli.command(help="Rewrite a recording cut short by a crash, whole and with an index.")
 @click.argument("recording", type=click.Path())
 @click.option("-o", "--output", type=click.Path(), help="output file (default: NAME-repaired.mcap)")

@@ -130,7 +130,7 @@ def _trial_panels(facts: GraphFacts) -> list[Panel]:
     seq = sequencers[0]
     trial = _trial_seconds(facts)
     panels = []
-    for label, desired, actual in _tracked_joints(facts):
+    for label, desired, actual in tracked_joints(facts):
         panels.append(Panel(f"{label}: angle vs desired [rad]", "lines", [actual, desired], "trials"))
         panels.append(Panel(f"{label}: angle vs desired, per trial", "trials", [actual, desired],
                             "per trial", trial_seconds=trial))
@@ -144,7 +144,7 @@ def _trial_panels(facts: GraphFacts) -> list[Panel]:
     return panels
 
 
-def _tracked_joints(facts: GraphFacts) -> list[tuple[str, str, str]]:
+def tracked_joints(facts: GraphFacts) -> list[tuple[str, str, str]]:
     """(label, desired, actual) for each tracking error `desired − actual` in the graph: a
     sum whose first input is a trial sequencer's desired angle and whose second is a joint's
     angle."""
