@@ -125,7 +125,7 @@ class FrameLogger:
     # -- sending --
     def _send(self, path: str, times, rows) -> None:
         rr = self.rr
-        self.stream.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times, np.float64))],
+        self.stream.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=_ns(times))],
                                  columns=rr.Scalars.columns(scalars=np.asarray(rows, np.float64)))
 
     def _send_trials(self, name: str, times: np.ndarray, rows: np.ndarray) -> None:
@@ -138,8 +138,14 @@ class FrameLogger:
             since = times[part] - (n - 1) * self.trial_seconds
             self.stream.send_columns(
                 trial_entity(name, n),
-                indexes=[rr.TimeColumn(TIMELINE, duration=times[part]), rr.TimeColumn(TRIAL_TIMELINE, duration=since)],
+                indexes=[rr.TimeColumn(TIMELINE, duration=_ns(times[part])),
+                         rr.TimeColumn(TRIAL_TIMELINE, duration=_ns(since))],
                 columns=rr.Scalars.columns(scalars=np.asarray(rows[part], np.float64)))
+
+
+def _ns(seconds) -> np.ndarray:
+    """Seconds as a timedelta64[ns] column (what rerun stores; converting floats costs it more)."""
+    return np.round(np.asarray(seconds, np.float64) * 1e9).astype(np.int64).view("timedelta64[ns]")
 
 
 def _roles(layout: Layout) -> dict:

@@ -1,7 +1,8 @@
 """The viewer's own thread: batches handed over through a bounded queue, logged off the
 kernels' thread.
 
-The thread that runs the kernels only copies a batch and puts it in the queue (a few µs).
+The thread that runs the kernels only copies a batch and puts it in the queue (a few µs); the
+viewer's thread joins the batches waiting behind one (GATHER_SECONDS) into larger sends.
 When the viewer falls behind and the queue is full (`QUEUE_BATCHES`):
 
 - in a run paced by the wall clock (live, `--speed`), the batch is dropped for the viewer —
@@ -15,9 +16,17 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
+
+import numpy as np
 
 #: batches waiting to be logged, at most (a batch is ~0.25 s of sample clock in-process)
 QUEUE_BATCHES = 64
+#: after a batch arrives, the thread waits this long (wall clock) and logs it together with the
+#: batches that came meanwhile: a send costs ~1 ms however few rows it has, so a simulation
+#: running far faster than real time is logged in large pieces, and the thread holds the GIL
+#: less often; a live view lags by this much more
+GATHER_SECONDS = 0.05
 _END = object()
 
 
@@ -58,13 +67,36 @@ class LoggingThread:
             item = self.queue.get()
             if item is _END:
                 return
-            if self.failure is not None:
-                continue
+            time.sleep(GATHER_SECONDS)        # let the batches behind it come: fewer, larger calls
+            item, ended = self._with_waiting(item)
+            if self.failure is None:
+                try:
+                    self._note_drops(item)
+                    self.logger.frames(item)
+                except BaseException as exc:      # e.g. the viewer went away: keep the session going
+                    self.failure = exc
+            if ended:
+                return
+
+    def _with_waiting(self, item: dict) -> tuple[dict, bool]:
+        """The batch, joined with those already waiting behind it (each signal's rows in one
+        piece where they follow on): a viewer that fell behind catches up in fewer, larger
+        calls. (batch, whether the end came too)."""
+        parts = {name: [(first, rows)] for name, (first, rows) in item.items()}
+        for _ in range(self.queue.maxsize):
             try:
-                self._note_drops(item)
-                self.logger.frames(item)
-            except BaseException as exc:      # e.g. the viewer went away: keep the session going
-                self.failure = exc
+                more = self.queue.get_nowait()
+            except queue.Empty:
+                break
+            if more is _END:
+                return _joined(parts), True
+            for name, (first, rows) in more.items():
+                pieces = parts.setdefault(name, [])
+                if pieces and pieces[-1][0] + sum(len(r) for _, r in pieces) != first:
+                    self.logger.frames(_joined({name: pieces}))      # a gap: send what came before
+                    pieces.clear()
+                pieces.append((first, rows))
+        return _joined(parts), False
 
     def _note_drops(self, frames: dict) -> None:
         dropped = self.dropped
@@ -72,3 +104,12 @@ class LoggingThread:
             return
         self.logger.warn(frames, f"the viewer fell behind: {dropped - self._reported} batches not shown")
         self._reported = dropped
+
+
+def _joined(parts: dict) -> dict:
+    """{"block.port": [(first, rows), …] in order, following on} -> {"block.port": (first, rows)}."""
+    out = {}
+    for name, pieces in parts.items():
+        if pieces:
+            out[name] = (pieces[0][0], pieces[0][1] if len(pieces) == 1 else np.concatenate([r for _, r in pieces]))
+    return out

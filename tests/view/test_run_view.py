@@ -168,7 +168,7 @@ class _SlowLogger:
 
     def frames(self, frames):
         time.sleep(0.02)
-        self.logged += 1
+        self.logged += sum(len(rows) for _, rows in frames.values())     # rows: batches may be joined
 
     def warn(self, frames, text):
         self.warned = text
