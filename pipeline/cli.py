@@ -306,7 +306,8 @@ def _export_streamed(recording, fmt, taps, output, max_rate, quiet):
 @click.option("--port", "grpc_port", type=int, default=0, help="the gRPC server's port for --web (default: a free one)")
 @click.option("--bind", default="127.0.0.1", show_default=True, metavar="ADDRESS",
               help="where the web viewer and its gRPC server listen")
-@click.option("--rrd", type=click.Path(), metavar="FILE.rrd", help="also save what is shown to a rerun file")
+@click.option("--rrd", type=click.Path(), metavar="FILE.rrd",
+              help="save what is shown to a rerun file instead of opening a viewer (with --web: as well)")
 @click.option("--from", "start", type=float, metavar="S", help="from this time of the sample clock, s")
 @click.option("--to", "end", type=float, metavar="S", help="up to this time, s")
 @click.option("--max-points", type=int, default=10_000_000, show_default=True,
@@ -322,7 +323,7 @@ def view(recording, web, web_port, grpc_port, bind, rrd, start, end, max_points,
     if web:
         from .view.webviewer import WebViewer
         viewer = WebViewer(bind, web_port)
-    targets = Targets(spawn=not web, rrd=Path(rrd) if rrd else None,
+    targets = Targets(spawn=not web and not rrd, rrd=Path(rrd) if rrd else None,
                       serve_port=grpc_port if web else None, bind=bind)
     with progress_bar(f"converting {Path(recording).name}", quiet) as advance:
         if viewer is not None:   # the address first: the page can load while the data comes

@@ -22,6 +22,7 @@ def progress_bar(description: str, quiet: bool = False, total: float | None = 1.
     if not console.is_terminal:
         yield _ignore
         return
+    # (the same: rich only on a terminal)
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
     columns = [TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),

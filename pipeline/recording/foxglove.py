@@ -21,11 +21,17 @@ from __future__ import annotations
 
 import json
 import math
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+from mcap.records import Attachment, Channel, Message, Metadata
+from mcap.writer import CompressionType, Writer
 
 from ..errors import Loc, UserError
+from ..frames import FrameError, decode, parse_signal_key
+from .chunks import Scan, records
+from .format import MESSAGE_ENCODING as FRAME_ENCODING
 
 SCHEMA_NAME = "rehabflow.Sample"
 SCHEMA_ENCODING = "jsonschema"
@@ -117,7 +123,6 @@ def _number(value: float) -> str:
 
 def start_ns(info: dict) -> int:
     """A recording's start ("rehabflow.recording" metadata) in ns since the epoch (0 if unknown)."""
-    from datetime import datetime
     try:
         return int(datetime.fromisoformat(info["start_time"]).timestamp() * 1e9)
     except (KeyError, ValueError, TypeError):
@@ -130,13 +135,6 @@ def export_foxglove(recording, out, names=(), max_rate: float | None = None, pro
     (messages written, the Scan of the recording: what damage it met). The recording's metadata
     (named "source:…") and attachments are copied, so the file says where it comes from.
     progress(fraction of the file read) is called now and then."""
-    # here: importing the writer and the reader's modules only when exporting
-    from mcap.records import Attachment, Channel, Message, Metadata
-    from mcap.writer import CompressionType, Writer
-
-    from ..frames import FrameError, decode, parse_signal_key
-    from .chunks import Scan, records
-    from .format import MESSAGE_ENCODING as FRAME_ENCODING
     path, out = Path(recording), Path(out)
     if not path.is_file():
         raise UserError(f"recording not found: {path}", loc=Loc(str(path)))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import UserError
 from .session import Session
 
 
@@ -20,7 +21,6 @@ def _figure(rows: int, width: float = 10.0, height: float = 3.0):
     try:
         from matplotlib.figure import Figure   # here: the report extra, only the report needs it
     except ImportError:
-        from ..errors import UserError
         raise UserError("rehabflow report needs matplotlib", hint="pip install 'rehabflow[report]'") from None
     figure = Figure(figsize=(width, height * rows), layout="constrained")
     axes = figure.subplots(rows, 1, squeeze=False)[:, 0]

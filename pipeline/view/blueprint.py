@@ -8,8 +8,8 @@ from .layout import Layout, Panel
 
 
 def blueprint(layout: Layout):
-    """The rrb.Blueprint that shows `layout` (rerun is imported here: it costs ~0.5 s)."""
-    import rerun.blueprint as rrb
+    """The rrb.Blueprint that shows `layout`."""
+    import rerun.blueprint as rrb     # here: rerun costs ~0.5 s to import, and only viewing needs it
     groups: dict = {}
     for panel in layout.panels:
         groups.setdefault(panel.group, []).append(_view(rrb, panel))

@@ -18,10 +18,12 @@ warning.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata
 
 from ..errors import Loc, UserError
@@ -68,7 +70,6 @@ class Conversion:
 def convert(path, targets: Targets, *, start: float | None = None, end: float | None = None,
             max_points: int = MAX_POINTS, full: bool = False, progress=None, clock=None) -> Conversion:
     """Stream a recording into rerun (targets: a spawned viewer, a gRPC server, an .rrd)."""
-    import time
     clock = clock or time.perf_counter
     begun = clock()
     path = Path(path)
@@ -246,7 +247,6 @@ def _duration(path: Path, facts: GraphFacts, start, end) -> float:
     rehabflow.end metadata), else guessed from the file's size."""
     seconds = None
     try:
-        from mcap.reader import make_reader
         with open(path, "rb") as f:
             for record in make_reader(f).iter_metadata():
                 if record.name == "rehabflow.end":

@@ -21,17 +21,16 @@ class SignalFacts:
     """One signal a viewer can show: "block.port", its rate (Hz), width and dtype."""
 
     name: str
-    rate: float
+    rate: float                         # Hz
     width: int
     dtype: str
+    block: str = field(init=False)      # the name's parts
+    port: str = field(init=False)
 
-    @property
-    def block(self) -> str:
-        return self.name.rsplit(".", 1)[0]
-
-    @property
-    def port(self) -> str:
-        return self.name.rsplit(".", 1)[1]
+    def __post_init__(self):
+        block, _, port = self.name.rpartition(".")
+        object.__setattr__(self, "block", block)
+        object.__setattr__(self, "port", port)
 
 
 @dataclass

@@ -30,6 +30,7 @@ class ViewListener(Listener):
         self.url: str | None = None
         self._stream = None
         self._thread: LoggingThread | None = None
+        self._failure: BaseException | None = None
 
     @property
     def taps(self) -> list[tuple]:
@@ -42,7 +43,7 @@ class ViewListener(Listener):
 
     @property
     def failure(self) -> BaseException | None:
-        return self._thread.failure if self._thread else None
+        return self._failure or (self._thread.failure if self._thread else None)
 
     # -- Listener --
     def begin(self, session) -> None:
@@ -71,7 +72,10 @@ class ViewListener(Listener):
         if self._thread is None:
             return
         self._thread.finish()
-        self._stream.flush()
+        try:
+            self._stream.flush()
+        except RuntimeError as exc:     # the viewer went away (closed, crashed): the run is fine
+            self._failure = exc
         if self.targets.serve_port is None:
             self._stream.disconnect()
 

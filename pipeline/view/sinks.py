@@ -20,8 +20,9 @@ from ..errors import Loc, UserError
 from ..transport.config import free_port
 
 LOOPBACK = "127.0.0.1"
-#: how long a spawned viewer may take to open its port
+#: how long a spawned viewer may take to open its port, and how long it must then stay up
 SPAWN_TIMEOUT = 15.0
+SPAWN_SETTLE = 1.5
 
 
 @dataclass
@@ -76,17 +77,29 @@ def spawn_viewer(memory_limit: str = "25%") -> str:
                              stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + SPAWN_TIMEOUT
     while time.monotonic() < deadline:
-        if child.poll() is not None:
-            why = (child.stderr.read() or b"").decode(errors="replace").strip().splitlines()
-            raise UserError("the rerun viewer could not start: " + (why[-1] if why else f"exit status {child.returncode}"),
-                            hint="without a display, save the session with --rrd FILE, or view it in a "
-                                 "browser with 'rehabflow view REC.mcap --web'")
+        _check_alive(child)
         if _accepts(LOOPBACK, port):
+            # it opens its port before its window: one that cannot open a window (no display)
+            # exits just after, so wait a moment for that before handing the port out
+            settled = time.monotonic() + SPAWN_SETTLE
+            while time.monotonic() < settled:
+                _check_alive(child)
+                time.sleep(0.05)
             child.stderr.close()
             return f"rerun+http://{LOOPBACK}:{port}/proxy"
         time.sleep(0.05)
     child.kill()
     raise UserError(f"the rerun viewer did not open its port within {SPAWN_TIMEOUT:g} s")
+
+
+def _check_alive(child) -> None:
+    """A UserError saying why, if the spawned viewer has exited."""
+    if child.poll() is None:
+        return
+    why = (child.stderr.read() or b"").decode(errors="replace").strip().splitlines()
+    raise UserError("the rerun viewer could not start: " + (why[-1] if why else f"exit status {child.returncode}"),
+                    hint="without a display, save the session with --rrd FILE, or view it in a "
+                         "browser with 'rehabflow view REC.mcap --web'")
 
 
 def _viewer_executable() -> Path:

@@ -196,3 +196,14 @@ def test_a_simulation_waits_for_the_viewer_and_loses_nothing():
     feeder.join()
     worker.finish()
     assert worker.dropped == 0 and logger.logged == 20
+
+
+def test_a_run_over_zenoh_is_viewed_from_the_collector(tmp_path):
+    out = tmp_path / "chain3.rrd"
+    graph = ROOT / "tests" / "transport" / "graphs" / "chain3.yaml"
+    report = run(graph, duration=0.5, placement="threads", taps=["out.out", "mix.out"], view=Targets(rrd=out))
+    assert report.session and report.viewer.dropped == 0
+    for name in ("out.out", "mix.out"):
+        t, rows = scalars(out, "/" + name.replace(".", "/"))
+        assert np.allclose(t, np.arange(500) / 1000.0)
+        assert np.array_equal(rows[:, 0], report.result.signals[name])
