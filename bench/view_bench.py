@@ -6,7 +6,8 @@ costs to start and in memory.
 1. Viewing overhead, the same 2 kHz session of 16 signals (bench/view_16_signals.yaml, every
    signal in its views) with and without `--rrd`, in-process:
    - as fast as possible: throughput (× real time) of each, their ratio (median of repeats,
-     interleaved);
+     interleaved); and rerun's own ceiling: how many scalars a FileSink takes per second,
+     against how many the run makes;
    - paced (`--speed 1`): the CPU the process used (all threads: kernels, the viewer's thread,
      rerun's own) over the wall time, with and without; the difference in % of one core.
 2. `view` of a long recording: a session of `--hours` at 2 kHz with 16 signals is recorded
@@ -68,6 +69,25 @@ def fast(seconds: float, repeats: int, folder: Path) -> dict:
             "ratio": statistics.median(ratios), "rrd_mb": (folder / "fast-0.rrd").stat().st_size / 1e6}
 
 
+def sink_rate(folder: Path) -> float:
+    """rerun's own ceiling: scalars per second that one thread gets into a FileSink, in sends
+    of 32,000 rows (the size the viewer's thread sends when it falls behind)."""
+    import numpy as np
+    import rerun as rr
+    rows = 32_000
+    stream = rr.RecordingStream("bench")
+    stream.set_sinks(rr.FileSink(str(folder / "sink.rrd")))
+    values = np.random.default_rng(0).normal(size=(rows, 1))
+    start = time.perf_counter()
+    for i in range(64):
+        times = ((np.arange(rows) + i * rows) * 500_000).astype(np.int64).view("timedelta64[ns]")
+        stream.send_columns(f"/s{i % 16}", indexes=[rr.TimeColumn("t", duration=times)],
+                            columns=rr.Scalars.columns(scalars=values))
+    stream.flush()
+    stream.disconnect()
+    return 64 * rows / (time.perf_counter() - start)
+
+
 def paced(seconds: float, folder: Path) -> dict:
     out = {}
     for label, view in (("plain", None), ("viewed", Targets(rrd=folder / "paced.rrd"))):
@@ -112,6 +132,10 @@ def main():
         print(f"as fast as possible ({args.seconds:g} s, median of {args.repeats}): without {f['plain']:,.0f}× real "
               f"time, with --rrd {f['viewed']:,.0f}× ({100 * f['ratio']:.0f}% of without; .rrd {f['rrd_mb']:.1f} MB)",
               flush=True)
+        sink = sink_rate(folder)
+        made = 16 * 2000 * f["plain"]
+        print(f"  rerun's file sink alone takes {sink / 1e6:.1f} M scalars/s; the run makes {made / 1e6:.1f} M/s: "
+              f"viewing everything can reach at most {100 * sink / (sink + made):.0f}% of the run's speed", flush=True)
         p = paced(args.paced, folder)
         print(f"paced --speed 1 ({args.paced:g} s): CPU {p['plain']:.1f}% of a core without, {p['viewed']:.1f}% "
               f"with --rrd: +{p['overhead']:.1f} points (batches dropped: {p.get('dropped', 0)})", flush=True)
