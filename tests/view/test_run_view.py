@@ -207,3 +207,15 @@ def test_a_run_over_zenoh_is_viewed_from_the_collector(tmp_path):
         t, rows = scalars(out, "/" + name.replace(".", "/"))
         assert np.allclose(t, np.arange(500) / 1000.0)
         assert np.array_equal(rows[:, 0], report.result.signals[name])
+
+
+def test_the_json_schema_knows_views():
+    import jsonschema
+    from pipeline.graph import load_file, plain_data
+    from pipeline.schema import graph_schema
+    validator = jsonschema.Draft202012Validator(graph_schema())
+    data = plain_data(load_file(ROOT / "bench" / "view_16_signals.yaml").data)
+    assert not list(validator.iter_errors(data))
+    data["views"]["noise"]["plot"] = "line"
+    data["views"]["mixed"]["windw"] = 5
+    assert len(list(validator.iter_errors(data))) == 2
