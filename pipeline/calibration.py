@@ -50,6 +50,7 @@ import yaml
 from .errors import Diagnostics, Loc, UserError, one_of
 from .graph import FlatGraph, load_graph
 from .registry import load_library
+from .progress import SampleProgress
 from .runtime import Session
 from .validation import validate
 
@@ -133,7 +134,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
               settle: float = 1.0, min_ratio: float = 3.0, with_stim: bool = False,
               write: bool = True, set_args=None, channel=None, stream: str | None = None,
               rest_range: tuple | None = None, max_range: tuple | None = None,
-              noise: bool = False) -> Calibration:
+              noise: bool = False, progress=None) -> Calibration:
     """Measure EMG_0 and EMG_Max with `graph` for the subject profile `subject`, and write them.
 
     rest / maximum: recordings of the two phases; without them the graph's synthetic subject
@@ -141,6 +142,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
     channel / stream: what to read in the recordings (emg_source's parameters of those names).
     rest_range / max_range: (start, end) in seconds of the recording (end None: to its end).
     noise: also write emg_noise (ν, α's noise in maximum contraction).
+    progress(samples measured so far), if given, is called as the phases run.
     """
     profile = Path(subject)
     if not profile.is_file():
@@ -168,7 +170,7 @@ def calibrate(graph, subject, *, rest=None, maximum=None, fs: float | None = Non
                 flat, samples, described = _recorded_phase(flat, Path(source), fs, resample, signal,
                                                            Path(scratch))
                 flat, described = _what_to_read(flat, described, channel, stream, cut, f"--{level}-range")
-            phases.append(_measure(flat, envelope, samples, settle, name, described))
+            phases.append(_measure(flat, envelope, samples, settle, name, described, progress))
     result = Calibration(profile, ".".join(envelope), phases[0], phases[1], with_noise=noise)
     _check_plausible(result, min_ratio)
     result.previous = read_keys(profile, result.keys)
@@ -312,9 +314,11 @@ def _from_mcap(source: str, path: Path, signal, scratch: Path) -> Path:
     return out
 
 
-def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str) -> Phase:
+def _measure(flat: FlatGraph, envelope, samples: int, settle: float, name: str, described: str,
+             progress=None) -> Phase:
     model = validate(flat)
-    result = Session(model, taps=[envelope]).run(samples)
+    listeners = [SampleProgress(progress)] if progress else []
+    result = Session(model, taps=[envelope]).run(samples, listeners=listeners)
     data = result.signals[".".join(envelope)]
     rate = result.rates[".".join(envelope)]
     data = data.reshape(len(data), -1)

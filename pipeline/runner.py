@@ -1,8 +1,9 @@
 """Running a graph the way `rehabflow run` does, as a library call a notebook can make.
 
 `run(graph, ...)` validates the graph, sets up what the run should keep (taps, an .npz, an
-MCAP recording), places its nodes (one process per node over zenoh, threads, or all in this
-process) and runs it; the `RunReport` it returns holds the result and what the command prints.
+MCAP recording, a rerun view), places its nodes (one process per node over zenoh, threads, or
+all in this process) and runs it; the `RunReport` it returns holds the result and what the
+command prints. `listeners` see every tapped frame as it comes (a progress bar, say).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UserError, one_of
+from .progress import SampleProgress
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
@@ -43,6 +45,7 @@ class RunReport:
     session: str | None = None        # the zenoh session id (None in-process)
     nodes: int = 1
     speed_factor: float | None = None  # live: the pacing, × real time (None: as fast as possible)
+    viewer: object | None = None      # the ViewListener of --view / --rrd
 
     @property
     def simulated_seconds(self) -> float:
@@ -58,7 +61,8 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         set_args=(), profile: str | None = None, taps=(), save: str | Path | None = None,
         speed: float | None = None, live: bool = False, arming: str = "never", shadow: bool = False,
         changes=(), record: str | Path | None = None, record_taps=(), placement: str = "auto", argv=(),
-        listeners=(), warn=None, run_context=None) -> RunReport:
+        view=None, listeners=(), foxglove: bool = False, progress=None, warn=None,
+        run_context=None) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
@@ -68,12 +72,16 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     given), its I/O blocks checked for it, its frames timed (pipeline/runtime/pacing.py);
     changes: "T:BLOCK.PARAM=VALUE" texts; record: an MCAP path, or "auto" for
     recordings/<graph>-<time>.mcap; record_taps: the signals to record (default: all);
-    placement: one of PLACEMENTS; argv: the command line, kept in the recording; listeners: more
-    Listeners of the run (a display); warn(text): hears of overruns. arming: may a stimulator
-    arm — never, auto (when its gate opens), operator (when run_context.operator_armed is set);
-    shadow: every actuator disarmed, recording what it would have sent; run_context: the
-    pipeline.block.RunContext whose events the operator sets (arm, emergency stop), in this
-    process or, over zenoh, published to every node.
+    placement: one of PLACEMENTS; argv: the command line, kept in the recording;
+    view: a pipeline.view.sinks.Targets (a spawned viewer, a gRPC server, an .rrd) to show the
+    graph's layout in rerun; listeners: more runtime Listeners, given every tapped frame (a
+    display); foxglove: the recording also gets channels Foxglove and other MCAP viewers decode;
+    progress: called with the fraction of the run done, now and then (a progress bar);
+    warn(text): hears of overruns. arming: may a stimulator arm — never, auto (when its gate
+    opens), operator (when run_context.operator_armed is set); shadow: every actuator disarmed,
+    recording what it would have sent; run_context: the pipeline.block.RunContext whose events
+    the operator sets (arm, emergency stop), in this process or, over zenoh, published to every
+    node.
 
     SIGTERM ends the run like Ctrl-C (I/O blocks safe, then the recording closed with an end
     record saying so) and raises runtime.ending.Terminated.
@@ -83,14 +91,16 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     try:
         with SignalWatch(run_context.estop):  # Ctrl-C or SIGTERM: actuators stop at once
             return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow,
-                        changes, record, record_taps, placement, argv, listeners, warn, run_context)
+                        changes, record, record_taps, placement, argv, view, listeners, foxglove,
+                        progress, warn, run_context)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
 def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow, changes,
-         record, record_taps, placement, argv, listeners, warn, run_context) -> RunReport:
+         record, record_taps, placement, argv, view, listeners, foxglove, progress, warn,
+         run_context) -> RunReport:
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
     if duration is not None and not duration > 0:
@@ -115,12 +125,15 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
         path = default_path(model.name) if record == "auto" else Path(record)
         run_info = {"set": list(set_args), "profile": profile, "frame": frame, "duration": seconds,
                     "speed": speed, "live": options.live, "changes": list(changes), "argv": list(argv)}
-        recorder = Recorder(path, model, run_info, taps=recorded)
-    elif record_taps:
-        raise UserError("--record-taps needs --record")
-    wanted = set(saved) | set(recorder.taps if recorder else [])
+        recorder = Recorder(path, model, run_info, taps=recorded, foxglove=foxglove)
+    elif record_taps or foxglove:
+        raise UserError(f"{'--record-taps' if record_taps else '--foxglove'} needs --record")
+    viewer = _viewer(model, view, speed)
+    wanted = set(saved) | set(recorder.taps if recorder else []) | set(viewer.taps if viewer else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement, options.live)
+    ticker = SampleProgress(lambda done: progress(done / samples)) if progress and samples else None
+    others = [listener for listener in (viewer, ticker, *listeners) if listener is not None]
     if where == "in-process":
         try:
             session = Session(model, taps=kept, frame=frame)
@@ -130,7 +143,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
             raise
         startup = time.perf_counter() - t0
         result = session.run(samples, changes=scheduled, keep=bool(save or taps), live=options, warn=warn,
-                             listeners=([recorder] if recorder else []) + list(listeners), run=run_context)
+                             listeners=([recorder] if recorder else []) + others, run=run_context)
         report = RunReport(model, result, session.frame, startup, dict(session.startup), where)
     else:
         if isinstance(graph, (dict, Model)):
@@ -139,16 +152,25 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
         result, launcher = run_over_zenoh(
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
-            frame_option=frame, threads=where == "threads", live=options, listeners=list(listeners),
+            frame_option=frame, threads=where == "threads", live=options, listeners=others,
             controls=run_context)
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
-    report.saved, report.recorder, report.speed_factor = saved, recorder, options.speed
+    report.saved, report.recorder, report.viewer = saved, recorder, viewer
+    report.speed_factor = options.speed
     if save:
         report.save_path = Path(save)
         report.save_path.parent.mkdir(parents=True, exist_ok=True)
         result.save(report.save_path, names={f"{b}.{p}" for b, p in saved})
     return report
+
+
+def _viewer(model: Model, view, speed):
+    """The listener that shows the run in rerun, if asked (rerun loads only then)."""
+    if view is None or not view.any:
+        return None
+    from .view.listener import ViewListener      # here: it imports rerun (~0.5 s)
+    return ViewListener(model, view, paced=speed is not None)
 
 
 def _placement(model: Model, placement: str, live: bool) -> str:

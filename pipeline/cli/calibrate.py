@@ -10,11 +10,12 @@ from .options import SET_HELP
 # --help`, `status` or `tap` need neither numpy, numba nor mcap.
 
 
-@cli.command(help="Calibrate α (eq. 17): measure the EMG envelope at rest and in maximum "
-                   "contraction with GRAPH, and write EMG_0 and EMG_Max (emg_rest, emg_max) into "
-                   "the subject profile. Without --rest/--max the graph's synthetic subject "
-                   "performs the two phases. Both phases can come from one recording: "
-                   "--rest FILE --rest-range 0:5 --max FILE --max-range 12:18.")
+@cli.command(short_help="Measure EMG_0 and EMG_Max into a subject profile (eq. 17).",
+             help="Calibrate α (eq. 17): measure the EMG envelope at rest and in maximum "
+                  "contraction with GRAPH, and write EMG_0 and EMG_Max (emg_rest, emg_max) into "
+                  "the subject profile. Without --rest/--max the graph's synthetic subject "
+                  "performs the two phases. Both phases can come from one recording: "
+                  "--rest FILE --rest-range 0:5 --max FILE --max-range 12:18.")
 @click.argument("graph", type=click.Path())
 @click.option("--subject", required=True, metavar="PROFILE", type=click.Path(),
               help="the subject profile to calibrate (also the graph's profile)")
@@ -38,14 +39,17 @@ from .options import SET_HELP
               "sd(EMG_f) / (EMG_Max − EMG_0), which sizes intent_threshold's release band")
 @click.option("--dry-run", is_flag=True, help="show the measurement; do not write the profile")
 @click.option("--set", "set_args", multiple=True, metavar="ASSIGNMENT", help=SET_HELP)
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 def calibrate(graph, subject, rest, maximum, rest_range, max_range, channel, stream, fs, resample, signal,
-              seconds, settle, min_ratio, with_stim, noise, dry_run, set_args):
+              seconds, settle, min_ratio, with_stim, noise, dry_run, set_args, quiet):
     from ..calibration import calibrate as measure, parse_channel, parse_range
-    result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
-                     signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
-                     with_stim=with_stim, write=not dry_run, set_args=list(set_args),
-                     channel=parse_channel(channel) if channel else None, stream=stream,
-                     rest_range=parse_range(rest_range, "--rest-range") if rest_range else None,
-                     max_range=parse_range(max_range, "--max-range") if max_range else None,
-                     noise=noise)
+    from ..progress import progress_bar
+    with progress_bar("calibrating (rest, then maximum)", quiet, total=None) as advance:
+        result = measure(graph, subject, rest=rest, maximum=maximum, fs=fs, resample=resample,
+                         signal=signal, seconds=seconds, settle=settle, min_ratio=min_ratio,
+                         with_stim=with_stim, write=not dry_run, set_args=list(set_args),
+                         channel=parse_channel(channel) if channel else None, stream=stream,
+                         rest_range=parse_range(rest_range, "--rest-range") if rest_range else None,
+                         max_range=parse_range(max_range, "--max-range") if max_range else None,
+                         noise=noise, progress=advance)
     click.echo(result.render())

@@ -1,4 +1,4 @@
-"""Commands about graphs and the block library: validate, blocks, blocks show, schema."""
+"""Commands about graphs and the block library: validate, blocks, blocks show, draw, schema."""
 from __future__ import annotations
 
 import json
@@ -65,6 +65,22 @@ def blocks_show(type_name):
         raise UserError(f"unknown block type '{type_name}'", allowed=one_of(types),
                         hint=did_you_mean(type_name, types))
     click.echo(render_documentation(types[type_name]))
+
+
+@cli.command(help="Draw a graph as a picture like the paper's block diagrams (SVG or PNG): blocks with "
+                   "their ports, wires, subsystems (--expand to open them), rates by colour, nodes as "
+                   "bands, zenoh hops dashed, algebraic loops and errors in red.")
+@click.argument("graph", type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(), metavar="FILE.svg|FILE.png")
+@click.option("--expand", multiple=True, metavar="INSTANCE|all", help="draw this subsystem instance opened (repeatable)")
+@graph_options
+def draw(graph, output, expand, set_args, profile):
+    from ..draw import draw as draw_graph
+    diagram = draw_graph(graph, output, expand=expand, set_args=set_args, profile=profile)
+    click.echo(f"drew {diagram.name} to {output}" + (f" with {len(diagram.errors)} error(s) highlighted"
+                                                    if diagram.errors else ""))
+    if diagram.errors:
+        raise UserError(diagram.errors)
 
 
 @cli.command(help="Print the JSON Schema of graph files (for editor completion).")

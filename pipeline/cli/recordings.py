@@ -1,4 +1,4 @@
-"""Commands about recordings: inspect, export, repair, diff, replay."""
+"""Commands about recordings: inspect, export (npz, csv, foxglove, rrd), repair, diff, replay."""
 from __future__ import annotations
 
 import json
@@ -50,13 +50,20 @@ def inspect(recording, no_graph):
         click.echo(rec.attachments[graph_file].decode().rstrip())
 
 
-@cli.command(help="Export a recording's signals as .npz or CSV files.")
+@cli.command(help="Export a recording's signals as .npz or CSV files, as an MCAP file of channels "
+                   "Foxglove and other MCAP viewers plot (foxglove), or as a rerun file (rrd).")
 @click.argument("recording", type=click.Path())
-@click.option("--format", "fmt", type=click.Choice(["npz", "csv"]), default="npz", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["npz", "csv", "foxglove", "rrd"]), default="npz",
+              show_default=True)
 @click.option("--tap", "taps", multiple=True, metavar="BLOCK.PORT", help="only these signals")
-@click.option("-o", "--output", type=click.Path(), help="output file (npz) or folder (csv)")
-def export(recording, fmt, taps, output):
+@click.option("-o", "--output", type=click.Path(), help="output file (npz, foxglove, rrd) or folder (csv)")
+@click.option("--max-rate", type=float, metavar="HZ", help="foxglove: at most this many samples per second per signal")
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
+def export(recording, fmt, taps, output, max_rate, quiet):
     from ..recording.export import default_output, selected, write_csv, write_npz
+    if fmt in ("foxglove", "rrd"):
+        _export_streamed(recording, fmt, taps, output, max_rate, quiet)
+        return
     rec = load_recording(recording)
     names = selected(rec, taps)
     out = Path(output) if output else default_output(recording, fmt)
@@ -68,6 +75,32 @@ def export(recording, fmt, taps, output):
         return
     write_csv(rec, out, names)
     click.echo(f"wrote {len(names)} CSV files to {out}/")
+
+
+def _export_streamed(recording, fmt, taps, output, max_rate, quiet):
+    """export --format foxglove / rrd: the recording read chunk by chunk, never whole."""
+    from ..progress import progress_bar
+    stem = Path(recording).with_suffix("")
+    out = Path(output) if output else Path(f"{stem}-foxglove.mcap" if fmt == "foxglove" else f"{stem}.rrd")
+    with progress_bar(f"exporting {Path(recording).name}", quiet) as advance:
+        if fmt == "foxglove":
+            from ..recording.foxglove import export_foxglove
+            messages, scan = export_foxglove(recording, out, taps, max_rate=max_rate, progress=advance)
+            warning = f"{recording}: {scan.describe()}; exported as far as it goes" if scan.damaged else ""
+            what = f"{messages} JSON messages (one per sample)"
+        else:
+            if taps or max_rate:
+                raise UserError("--format rrd writes the recording's layout; --tap and --max-rate are for "
+                                "the other formats", hint="rehabflow view REC.mcap --rrd FILE --from S --to S")
+            from ..view.convert import convert
+            from ..view.sinks import Targets
+            done = convert(recording, Targets(rrd=out), full=True, progress=advance)
+            done.close()
+            warning = done.warning
+            what = f"{len(done.layout.signals())} signals in {len(done.layout.panels)} panels"
+    if warning:
+        click.echo(f"warning: {warning}", err=True)
+    click.echo(f"wrote {what} to {out}")
 
 
 @cli.command(help="Rewrite a recording cut short by a crash, whole and with an index.")
@@ -117,7 +150,9 @@ def diff(a, b, tolerance):
               help="record the replay too")
 @click.option("--frame", type=int, metavar="N",
               help="samples per frame (default: the recorded one; at --speed max on one node, 0.5 s)")
-def replay(recording, graph, maps, speed, set_args, record, frame):
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
+def replay(recording, graph, maps, speed, set_args, record, frame, quiet):
+    from ..progress import SampleProgress, progress_bar
     from ..recording.writer import default_path
     from ..replay import plan_replay, replay_run_info, run_replay
     pace = parse_speed(speed)
@@ -134,8 +169,10 @@ def replay(recording, graph, maps, speed, set_args, record, frame):
     path = None
     if record is not None:
         path = default_path(model.name) if record == "auto" else Path(record)
-    outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
-                         run_info=replay_run_info(recording, rec, graph, maps, set_args, speed))
+    with progress_bar(f"replaying {Path(recording).name}", quiet, total=plan.samples) as advance:
+        outcome = run_replay(plan, rec, speed=pace, frame=frame, record_to=path,
+                             run_info=replay_run_info(recording, rec, graph, maps, set_args, speed),
+                             listeners=[SampleProgress(advance)])
     result = outcome.run
     sim = result.samples / model.base_rate
     click.echo(f"replayed {result.samples} samples ({sim:g} s) through {plan.graph_label} in "

@@ -38,11 +38,22 @@ from .options import format_values, graph_options, parse_speed
 @click.option("--in-process", is_flag=True, help="run every node in this process, without zenoh")
 @click.option("--zenoh", "over_zenoh", is_flag=True, help="one process per node over zenoh, even for one node")
 @click.option("--threads", is_flag=True, help="over zenoh, but every node in a thread of this process")
+@click.option("--view", is_flag=True, help="show the session in a rerun viewer (spawned; its server on 127.0.0.1)")
+@click.option("--rrd", type=click.Path(), metavar="FILE.rrd", help="save the same view to a rerun file")
+@click.option("--view-serve", type=int, metavar="PORT",
+              help="serve the view over gRPC for rerun viewers to connect to (0: a free port)")
+@click.option("--view-bind", default="127.0.0.1", show_default=True, metavar="ADDRESS",
+              help="where --view-serve listens")
+@click.option("--foxglove", is_flag=True, help="with --record: also write channels Foxglove and other MCAP viewers plot")
 @click.option("-q", "--quiet", is_flag=True, help="print only errors")
 def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm, shadow, changes, record,
-        record_taps, in_process, over_zenoh, threads, quiet):
+        record_taps, in_process, over_zenoh, threads, view, rrd, view_serve, view_bind, foxglove, quiet):
+    from pathlib import Path
+
     from ..block import RunContext
+    from ..progress import progress_bar
     from ..runner import run as run_graph
+    from ..view.sinks import Targets
     from .live_display import LiveDisplay
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
                                       ("--threads", threads)) if flag]
@@ -60,11 +71,15 @@ def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm,
     controls = RunContext()
     arming = "never" if shadow else "auto" if arm else "operator" if sys.stdin.isatty() else "never"
     display = [LiveDisplay(pace or 1.0, controls=controls)] if paced and not quiet else []
-    report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile, taps=taps, save=save,
-                       speed=pace, live=live, arming=arming, shadow=shadow, changes=changes, record=record,
-                       record_taps=record_set, placement=placement, argv=sys.argv[1:], listeners=display,
-                       warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True),
-                       run_context=controls)
+    targets = Targets(spawn=view, rrd=Path(rrd) if rrd else None, serve_port=view_serve, bind=view_bind)
+    # a paced run shows its live display on the terminal; a simulation, a progress bar
+    with progress_bar(f"running {Path(graph).name}", quiet or paced) as advance:
+        report = run_graph(graph, duration=duration, frame=frame, set_args=set_args, profile=profile, taps=taps,
+                           save=save, speed=pace, live=live, arming=arming, shadow=shadow, changes=changes,
+                           record=record, record_taps=record_set, placement=placement, argv=sys.argv[1:],
+                           view=targets, listeners=display, foxglove=foxglove, progress=advance,
+                           warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True),
+                           run_context=controls)
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)
@@ -98,4 +113,19 @@ def run_summary(report, show_taps: bool) -> list[str]:
     if report.recorder:
         path = report.recorder.path
         lines.append(f"recorded {len(report.recorder.taps)} signals to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    if report.viewer:
+        lines.append(view_summary(report.viewer))
     return lines
+
+
+def view_summary(viewer) -> str:
+    """The line `rehabflow run` prints about --view / --rrd / --view-serve."""
+    where = [w for w, on in (("a viewer", viewer.targets.spawn), (f"{viewer.url}", viewer.url),
+                             (f"{viewer.targets.rrd}", viewer.targets.rrd)) if on]
+    text = (f"viewed {len(viewer.layout.signals())} signals in {len(viewer.layout.panels)} panels "
+            f"({', '.join(where)})")
+    if viewer.dropped:
+        text += f"; the viewer fell behind: {viewer.dropped} batches were not shown"
+    if viewer.failure is not None:
+        text += f"; viewing stopped: {viewer.failure}"
+    return text

@@ -12,11 +12,12 @@ from .options import SET_HELP
 # --help`, `status` or `tap` need neither numpy, numba nor mcap.
 
 
-@cli.command("scan", help="The matrix scan (paper section 3.1, eq. 15): find the pads and the amplitude "
-                          "that give the grasp or release posture in few stimulation trials, on the "
-                          "subject's simulated hand, and write them into the profile "
-                          "(scan_<posture>_pads, scan_<posture>_current). The profile's scan: section "
-                          "sets the safety envelope; an interrupted scan resumes from its state file.")
+@cli.command("scan", short_help="The matrix scan: pads and amplitude for a posture (eq. 15).",
+             help="The matrix scan (paper section 3.1, eq. 15): find the pads and the amplitude "
+                  "that give the grasp or release posture in few stimulation trials, on the "
+                  "subject's simulated hand, and write them into the profile "
+                  "(scan_<posture>_pads, scan_<posture>_current). The profile's scan: section "
+                  "sets the safety envelope; an interrupted scan resumes from its state file.")
 @click.option("--subject", required=True, metavar="PROFILE", type=click.Path(), help="the subject profile")
 @click.option("--posture", required=True, type=click.Choice(["grasp", "release"]), help="the posture to find")
 @click.option("--seed", type=int, default=0, show_default=True, help="seeds the scan's choices and the hand's noise")

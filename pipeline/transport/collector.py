@@ -41,6 +41,7 @@ class Collector(Participant):
         super().__init__(plan, OBSERVER, **options)
         self.taps = list(taps)
         self.recorder = recorder
+        self.listeners = list(listeners)      # runtime Listeners: each frame as it comes in
         #: who hears of a live run's frame timing and devices (the recorder, a display)
         self.timing_listeners = ([recorder] if recorder is not None else []) + list(listeners)
         self.devices: dict = {}           # node -> its devices' state last heard
@@ -115,6 +116,9 @@ class Collector(Participant):
                                                           f"{inp.last_seq + 1}…{frame.seq - 1})")
         inp.last_seq = frame.seq
         self.frames[inp.port.signal].append(frame)
+        k0, n = self.plan.windows[frame.seq] if frame.seq < len(self.plan.windows) else (0, 0)
+        for listener in self.listeners:
+            listener.frame(k0, n, {inp.port.signal: (frame.first, frame.data)})
         if self.recorder is not None:
             self._record(inp, frame, payload)
         self._advance()

@@ -78,7 +78,7 @@ class Launcher:
         self.frame = self.plan.frame
         self.taps = list(taps)
         self.recorder = recorder
-        self.listeners = list(listeners)     # more listeners of a live run's timing (a display)
+        self.listeners = list(listeners)     # runtime Listeners: frames, timing, events (a viewer, a display)
         self.controls = controls             # a RunContext whose arm / estop the operator sets
         self.threads = threads
         self.argv_common = _common_args(graph, samples, frame_option, set_args, profile, change_texts, speed)
@@ -100,7 +100,7 @@ class Launcher:
         """Open the launcher's session, start every node, wait until all have joined."""
         port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{port}"
-        wait_for = [OBSERVER] if (self.taps or self.recorder) else []
+        wait_for = [OBSERVER] if (self.taps or self.recorder or self.listeners) else []
         # nobody waits for (or asks credit of) an observer that collects nothing; it still
         # watches the nodes
         self.collector = Collector(self.plan, self.taps, self.recorder, self.listeners, listen=[self.endpoint],
