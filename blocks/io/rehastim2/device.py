@@ -189,7 +189,7 @@ class Rehastim2Device:
             expiry = self._last_valid + self.options.watchdog_timeout
             if expiry <= t:
                 self.watchdog_timeouts.append(expiry)
-                self._emit_pulses(expiry)
+                self._emit_pulses(expiry, before=True)   # a pulse due at the expiry is not delivered
                 self._stop(expiry, "watchdog timeout: no valid packet for "
                            f"{self.options.watchdog_timeout:g} s")
                 self._disconnect(expiry)
@@ -198,8 +198,9 @@ class Rehastim2Device:
             number = self._counter.take()
             self._last_init_number = number
             self._queue(self._next_init, Init(version=PROTOCOL_VERSION), number, answer=False)
-            # the next one a period later, or at once if the caller fell far behind
-            self._next_init = max(self._next_init + self.options.init_period, t)
+            # the next one a period later (those a late caller missed are skipped, not bunched)
+            while self._next_init <= t:
+                self._next_init += self.options.init_period
 
     # --- bytes in ---
     def receive(self, data: bytes, t: float) -> None:
@@ -335,14 +336,15 @@ class Rehastim2Device:
             return None
         return state.origin + state.periods * main_interval_ms(state.params.main_code) / 1000.0
 
-    def _emit_pulses(self, t: float) -> None:
-        """Schedule each period that has started by t and log each pulse due by t, in time order."""
+    def _emit_pulses(self, t: float, before: bool = False) -> None:
+        """Schedule each period that has started by t and log each pulse due by t (before: only
+        those due before t), in time order."""
         while True:
             start = self._next_period_start()
             pulse_t = self._scheduled[0].t if self._scheduled else math.inf
             if start is not None and start <= t and start <= pulse_t:
                 self._schedule_period(start)
-            elif pulse_t <= t:
+            elif pulse_t < t or (pulse_t == t and not before):
                 self._record("pulse", self._scheduled.pop(0))
             else:
                 return
