@@ -366,8 +366,9 @@ class Rehastim2Device:
 
     # --- state ---
     def _stop(self, t: float, why: str) -> None:
-        """Stimulation stops at t: pulses not yet due are cancelled, start mode."""
-        self._emit_pulses(t)
+        """Stimulation stops at t: pulses not delivered before t are cancelled, start mode (a
+        command at t comes after the pulses due at t: receive() delivered them first)."""
+        self._emit_pulses(t, before=True)
         self._scheduled.clear()
         self._list = None
         if self.mode != START_MODE:

@@ -9,7 +9,14 @@ injectable faults and a log of everything it did.
 
 The port is the slave end of `os.openpty()`; both ends are in raw mode (a pty applies no baud
 rate or parity, so a client's 460800 8E1 is accepted and ignored). One thread reads the master
-end, runs the device and writes its frames. The emulator keeps the slave end open itself, so the
+end, runs the device and writes its frames.
+
+A pty cannot keep even parity: it drops PARENB from every setting, and this machine's Linux
+then refuses (EINVAL) a setting that changes nothing else, so a second pyserial open at 460800
+8E1 fails where the first passed (the speed changed then). The emulator therefore sets the
+port's speed back to 38400 baud whenever it finds it changed (each pass of its thread, at least
+every 50 ms, and on every call of its API), so that each client's 460800 is a change again; a
+client that reopens the port at once calls `ready_for_a_client()` first. The emulator keeps the slave end open itself, so the
 device goes on between clients as a powered device on a USB adapter does; what it sends while no
 client reads is dropped once the pty's buffer is full, and pyserial flushes the rest on open.
 
@@ -47,6 +54,7 @@ import json
 import math
 import os
 import select
+import termios
 import threading
 import time
 import tty
@@ -157,8 +165,22 @@ class Rehastim2Emulator:
             self.device.receive(data, self.now())
             self._changed.notify_all()
 
+    def ready_for_a_client(self) -> None:
+        """Make the next pyserial open at 460800 8E1 pass (see the module docstring)."""
+        with self._lock:
+            self._reset_speed()
+
+    def _reset_speed(self) -> None:
+        if self._slave is None:
+            return
+        attrs = termios.tcgetattr(self._slave)
+        if attrs[4] != termios.B38400 or attrs[5] != termios.B38400:
+            attrs[4] = attrs[5] = termios.B38400
+            termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
+
     def _advance(self) -> None:
         """Run the device up to now and send what is due (the lock held)."""
+        self._reset_speed()
         now = self.now()
         for outgoing in self.device.advance(now):
             self._send(outgoing)

@@ -16,7 +16,8 @@ command) from its control loop, only while the loop meets its deadlines, so that
 lets the device's watchdog end stimulation. Nothing is sent before the handshake.
 
 User mistakes are `UserError`s, raised before anything is sent: a port that does not exist, is
-busy (another process holds it: the port is opened exclusively) or is no serial port; a device
+busy (another process holds it: the port is opened exclusively), is no serial port or refuses
+the settings (a UART without even parity); a device
 that never sends Init; bytes that are not ScienceMode2 frames (wrong serial settings, or not a
 Rehastim2); a channel the device lacks (`check_channels`). Faults of a running link are
 `LinkError`s: no answer within the response time, the port gone (`PortLost`, e.g. unplugged),
@@ -25,6 +26,7 @@ the device starting over (`DeviceDisconnected`), an answer of the wrong kind.
 from __future__ import annotations
 
 import errno
+import termios
 import time
 
 import serial
@@ -102,6 +104,10 @@ class Rehastim2Link:
             port = serial.Serial(name, timeout=READ_POLL, write_timeout=1.0, exclusive=True, **SERIAL_SETTINGS)
         except serial.SerialException as exc:
             raise _open_error(name, exc) from None
+        except termios.error as exc:           # pyserial lets the port's refusal of a setting through
+            raise UserError(f"serial port {name} refuses {SETTINGS_TEXT}: {exc.args[-1]}",
+                            hint="the Rehastim2 needs even parity: a UART without parity (a Raspberry "
+                                 "Pi's mini UART, say) cannot drive it") from None
         return cls(port)
 
     def close(self) -> None:
