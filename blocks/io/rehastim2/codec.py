@@ -187,45 +187,49 @@ def main_code_for_frequency(hz: float) -> int:
 # --- packets ------------------------------------------------------------------------------------
 
 @dataclass(frozen=True, kw_only=True)
-class Init:
-    """Device → PC, repeated every 500 ms until answered: [version] (the protocol version, 1)."""
+class _OneByte:
+    """A packet whose data is one byte, the field named FIELD (signed when SIGNED)."""
 
-    COMMAND: ClassVar[int] = 1
-    version: int = PROTOCOL_VERSION
+    COMMAND: ClassVar[int]
+    FIELD: ClassVar[str]
+    SIGNED: ClassVar[bool] = False
 
     def __post_init__(self):
-        _integer("version", self.version, 0, 255)
+        value = getattr(self, self.FIELD)
+        if self.SIGNED:
+            _result(self.FIELD, value)
+        else:
+            _integer(self.FIELD, value, 0, 255)
 
     def data(self) -> bytes:
-        return bytes([self.version])
+        return bytes([getattr(self, self.FIELD) & 0xFF])
 
     @classmethod
     def from_data(cls, data: bytes):
         _expect(cls, data, 1)
-        return cls(version=data[0])
+        return cls(**{cls.FIELD: _signed(data[0]) if cls.SIGNED else data[0]})
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Result:
+class Init(_OneByte):
+    """Device → PC, repeated every 500 ms until answered: [version] (the protocol version, 1)."""
+
+    COMMAND: ClassVar[int] = 1
+    FIELD: ClassVar[str] = "version"
+    version: int = PROTOCOL_VERSION
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Result(_OneByte):
     """An answer carrying one signed result byte (0 = ok; RESULTS names the codes)."""
 
-    COMMAND: ClassVar[int]
+    FIELD: ClassVar[str] = "result"
+    SIGNED: ClassVar[bool] = True
     result: int = OK
-
-    def __post_init__(self):
-        _result("result", self.result)
 
     @property
     def ok(self) -> bool:
         return self.result == OK
-
-    def data(self) -> bytes:
-        return bytes([self.result & 0xFF])
-
-    @classmethod
-    def from_data(cls, data: bytes):
-        _expect(cls, data, 1)
-        return cls(result=_signed(data[0]))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,22 +241,12 @@ class InitAck(_Result):
 
 
 @dataclass(frozen=True, kw_only=True)
-class UnknownCommand:
+class UnknownCommand(_OneByte):
     """Device → PC, answering a command number it does not know: [that command byte]."""
 
     COMMAND: ClassVar[int] = 3
+    FIELD: ClassVar[str] = "command"
     command: int
-
-    def __post_init__(self):
-        _integer("command", self.command, 0, 255)
-
-    def data(self) -> bytes:
-        return bytes([self.command])
-
-    @classmethod
-    def from_data(cls, data: bytes):
-        _expect(cls, data, 1)
-        return cls(command=data[0])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -482,28 +476,19 @@ class SinglePulseAck(_Result):
 
 
 @dataclass(frozen=True, kw_only=True)
-class StimulationError:
+class StimulationError(_OneByte):
     """Device → PC, unsolicited (the device's own packet number): stimulation has stopped and the
     device is back in start mode. error: −1 emergency switch, −2 electrode, −3 module. Any
     signed byte is read (an unexpected code is still an error the PC must act on)."""
 
     COMMAND: ClassVar[int] = 38
+    FIELD: ClassVar[str] = "error"
+    SIGNED: ClassVar[bool] = True
     error: int
-
-    def __post_init__(self):
-        _result("error", self.error)
 
     @property
     def description(self) -> str:
         return STIMULATION_ERRORS.get(self.error, f"unknown stimulation error {self.error}")
-
-    def data(self) -> bytes:
-        return bytes([self.error & 0xFF])
-
-    @classmethod
-    def from_data(cls, data: bytes):
-        _expect(cls, data, 1)
-        return cls(error=_signed(data[0]))
 
 
 PACKET_TYPES = (Init, InitAck, UnknownCommand, Watchdog, GetStimulationMode, GetStimulationModeAck,
