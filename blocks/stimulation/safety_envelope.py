@@ -17,8 +17,15 @@ from the last current sent) or refuse (the channel is sent 0 mA for this update;
 refused by keeping the last current sent). A NaN or infinite command is always refused (0 mA),
 whatever the policy. Every hit is reported: the sink records it and shows it.
 
+What leaves the envelope is what the device can deliver: the current on its grid (the
+Rehastim2: whole mA), rounded towards the last current sent (so a step never grows by the
+rounding), the width floored to whole µs. The charge is that of the pulse the device delivers:
+it raises widths under `min_width` (20 µs) to it. Where the step limit and an upper limit
+disagree — a decrease of the current held back by max_step while the width has grown past the
+charge limit — the upper limit wins: a fast decrease is safe, a pulse above its charge is not.
+
 Each envelope is checked against the device's own ranges (`DeviceRanges`: the Rehastim2's
-0–130 mA, 0–500 µs, 1–50 Hz): an envelope beyond them (200 mA, say) is a declaration error.
+0–130 mA, 20–500 µs, 1–50 Hz): an envelope beyond them (200 mA, say) is a declaration error.
 """
 from __future__ import annotations
 
@@ -36,6 +43,12 @@ class DeviceRanges:
     current: float = 130.0          # mA
     pulse_width: float = 500.0      # µs
     frequency: tuple = (1.0, 50.0)  # Hz
+    current_step: float = 1.0       # mA: the resolution of the current (the protocol's whole mA)
+    min_width: float = 20.0         # µs: narrower pulses are delivered this wide (the firmware)
+
+    def delivered_width(self, width: float) -> float:
+        """The width of the pulse the device delivers for `width` µs."""
+        return max(width, self.min_width)
 
     @property
     def charge(self) -> float:      # µC per phase
@@ -93,6 +106,15 @@ class ChannelLimits:
                    f"within the device's {device.frequency[0]:g}–{device.frequency[1]:g} Hz"),
                   (f"max_charge {self.max_charge:g} µC", self.max_charge > device.charge,
                    f"at most the device's {device.charge:g} µC")]
+        below = [(f"max_pulse_width {self.max_pulse_width:g} µs", self.max_pulse_width < device.min_width,
+                  f"at least the device's narrowest pulse, {device.min_width:g} µs"),
+                 (f"max_step {self.max_step:g} mA", self.max_step < device.current_step,
+                  f"at least the device's current resolution, {device.current_step:g} mA"),
+                 (f"max_current {self.max_current:g} mA", self.max_current < device.current_step,
+                  f"at least the device's current resolution, {device.current_step:g} mA")]
+        for what, wrong, allowed in below:
+            if wrong:
+                raise EnvelopeError(f"{where}: {what} is below what the device can deliver", allowed)
         for what, wrong, allowed in beyond:
             if wrong:
                 raise EnvelopeError(f"{where}: {what} is beyond what the device can deliver", allowed)
@@ -154,6 +176,8 @@ class Envelope:
     limits: dict                          # channel -> ChannelLimits
     policy: str = "clamp"
     frequency: float = 20.0               # Hz: the stimulation frequency (checked once)
+    update_interval: float | None = None  # s between updates (default: one per period, 1 / frequency)
+    device: DeviceRanges = REHASTIM2
     last_current: dict = field(default_factory=dict)
     on_since: dict = field(default_factory=dict)       # channel -> seconds on so far
     locked_off: set = field(default_factory=set)       # channels past max_on, until released
@@ -168,10 +192,14 @@ class Envelope:
                                     f"its envelope {low:g}–{high:g} Hz", f"a frequency in {low:g}–{high:g} Hz")
         self.last_current = {channel: 0.0 for channel in self.limits}
         self.on_since = {channel: 0.0 for channel in self.limits}
+        if self.update_interval is None:
+            self.update_interval = 1.0 / self.frequency
 
-    def apply(self, currents: dict, widths: dict) -> tuple[dict, dict, list]:
-        """One update: {channel: mA} and {channel: µs} asked → (currents, widths, hits) to send."""
-        period = 1.0 / self.frequency
+    def apply(self, currents: dict, widths: dict, interval: float | None = None) -> tuple[dict, dict, list]:
+        """One update: {channel: mA} and {channel: µs} asked → (currents, widths, hits) to send,
+        on the device's grid; interval: s since the previous update (default update_interval),
+        what a channel's on-time grows by."""
+        period = self.update_interval if interval is None else interval
         out_current, out_width, hits = {}, {}, []
         for channel, limits in self.limits.items():
             current, width, channel_hits = self._channel(channel, limits, float(currents[channel]),
@@ -196,15 +224,25 @@ class Envelope:
         if width > limits.max_pulse_width:
             width = hit("max_pulse_width", width, 0.0 if refuse else limits.max_pulse_width)
             current = 0.0 if refuse else current
-        if current * width / 1000.0 > limits.max_charge:
-            current = hit("max_charge", current, 0.0 if refuse else limits.max_charge * 1000.0 / width)
+        width = math.floor(width + 1e-9)                              # whole µs
+        charge_current = limits.max_charge * 1000.0 / self.device.delivered_width(width)   # mA at max_charge
+        if current > charge_current:
+            current = hit("max_charge", current, 0.0 if refuse else charge_current)
         last = self.last_current[channel]
         if abs(current - last) > limits.max_step + 1e-12:
             stepped = last + math.copysign(limits.max_step, current - last)
             current = hit("max_step", current, last if refuse else stepped)
+        current = min(self._on_grid(current, last), self._on_grid(limits.max_current, math.inf),
+                      self._on_grid(charge_current, math.inf))       # the upper limits win
         current = self._on_time(channel, limits, current, period, hit)
         self.last_current[channel] = current
-        return current, width, hits
+        return current, float(width), hits
+
+    def _on_grid(self, current: float, last: float) -> float:
+        """`current` on the device's grid, rounded towards `last` (down when it is at or above)."""
+        steps = current / self.device.current_step
+        rounded = math.floor(steps + 1e-9) if current >= last else math.ceil(steps - 1e-9)
+        return rounded * self.device.current_step
 
     def _on_time(self, channel: int, limits: ChannelLimits, current: float, period: float, hit) -> float:
         if channel in self.locked_off:

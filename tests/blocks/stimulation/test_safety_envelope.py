@@ -1,8 +1,11 @@
-"""The stimulation safety envelope, limit by limit, against values worked out by hand; and the
-declarations it refuses (incomplete, inconsistent, beyond the Rehastim2's own ranges)."""
+"""The stimulation safety envelope, limit by limit, against values worked out by hand; a
+property test that no command, however wild, leaves it; and the declarations it refuses
+(incomplete, inconsistent, beyond the Rehastim2's own ranges)."""
+import dataclasses
 import math
 
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from blocks.stimulation.safety_envelope import (REHASTIM2, ChannelLimits, Envelope, EnvelopeError,
                                                 declared_envelope)
@@ -100,3 +103,56 @@ def test_per_channel_overrides_and_the_frequency_check():
     with pytest.raises(EnvelopeError, match="the stimulation frequency 50 Hz is outside its envelope 10–40 Hz"):
         Envelope(limits, "clamp", frequency=50.0)
     assert isinstance(limits[1], ChannelLimits)
+
+
+def test_what_leaves_is_on_the_device_grid_and_rounded_towards_the_last_current():
+    env = envelope(max_step=100.0)
+    assert send(env, 9.7)[0][1] == 9.0            # up from 0: rounded down
+    assert send(env, 5.2)[0][1] == 6.0            # down from 9: rounded up, towards the last
+    assert send(env, 5.0, w1=300.6)[1][1] == 300.0  # whole µs
+
+
+def test_the_charge_is_that_of_the_pulse_the_device_delivers():
+    # a 10 µs pulse is delivered 20 µs wide: 130 mA × 20 µs = 2.6 µC > 2 µC allowed
+    env = Envelope(declared_envelope({**LIMITS, "max_current": 130.0, "max_charge": 2.0, "max_step": 200.0}, [1]),
+                   frequency=20.0)
+    currents, widths, hits = env.apply({1: 130.0}, {1: 10.0})
+    assert currents[1] == 100.0 and [h.limit for h in hits] == ["max_charge"]     # 100 mA × 20 µs = 2 µC
+
+
+def test_an_upper_limit_wins_over_the_step_limit():
+    env = envelope(max_step=3.0)
+    for _ in range(5):
+        send(env, 12.0, w1=100.0)                   # ramps to 12 mA at 100 µs (1.2 µC)
+    currents, _, hits = send(env, 12.0, w1=350.0)   # 12 mA × 350 µs = 4.2 µC: at the limit, allowed
+    assert currents[1] == 12.0 and hits == []
+    env.limits[1] = dataclasses.replace(env.limits[1], max_charge=2.1)
+    currents, _, hits = send(env, 12.0, w1=350.0)   # 2.1 µC at 350 µs is 6 mA: a 6 mA drop > max_step
+    assert currents[1] == 6.0 and [h[1] for h in hits] == ["max_charge", "max_step"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(commands=st.lists(st.tuples(st.one_of(st.floats(-50, 400), st.sampled_from([math.nan, math.inf, -math.inf])),
+                                   st.one_of(st.floats(-10, 800), st.sampled_from([math.nan, 0.0, 10.0]))),
+                         min_size=1, max_size=80),
+       policy=st.sampled_from(["clamp", "refuse"]),
+       max_current=st.floats(1, 130), max_width=st.floats(20, 500), max_charge=st.floats(0.1, 65),
+       max_step=st.floats(1, 50), max_on=st.floats(0.05, 2))
+def test_no_command_ever_leaves_the_envelope(commands, policy, max_current, max_width, max_charge, max_step, max_on):
+    limits = {"max_current": max_current, "max_pulse_width": max_width, "frequency": [1, 50],
+              "max_charge": max_charge, "max_step": max_step, "max_on": max_on}
+    env = Envelope(declared_envelope(limits, [1]), policy, frequency=20.0)
+    last, on_for = 0.0, 0.0
+    for asked_current, asked_width in commands:
+        currents, widths, _ = env.apply({1: asked_current}, {1: asked_width})
+        current, width = currents[1], widths[1]
+        assert current == int(current) and width == int(width)                 # whole mA, whole µs
+        assert 0 <= current <= max_current and 0 <= width <= max_width
+        assert current * max(width, 20.0) / 1000.0 <= max_charge + 1e-9         # the delivered pulse
+        assert current - last <= max_step + 1e-9                                # never a larger rise
+        charge_bound = math.floor(max_charge * 1000.0 / max(width, 20.0) + 1e-9)
+        forced = current == 0 or current == charge_bound or policy == "refuse"
+        assert last - current <= max_step + 1e-9 or forced                      # a larger fall: forced
+        on_for = on_for + 0.05 if current > 0 else 0.0
+        assert on_for <= max_on + 1e-9                                          # never on too long
+        last = current
