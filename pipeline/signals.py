@@ -1,6 +1,7 @@
 """SIGTERM as an exception: how a service manager's stop reaches a run (like Ctrl-C's
-KeyboardInterrupt), so that it ends the same clean way. A bottom-layer module: the command line
-catches it without loading the engine."""
+KeyboardInterrupt), so that it ends the same clean way; and the emergency stop, which every
+stimulator of a run watches from its own thread. A bottom-layer module: the command line catches
+Terminated without loading the engine."""
 from __future__ import annotations
 
 import signal
@@ -10,6 +11,36 @@ import threading
 
 class Terminated(BaseException):
     """SIGTERM arrived (raised in the main thread, as KeyboardInterrupt is for SIGINT)."""
+
+
+class EmergencyStop(threading.Event):
+    """Set once, by whatever stops stimulation first (Space, `rehabflow estop`, a signal, a lost
+    node, a device error); `reason` says which. Stimulators poll it from their own threads, so
+    that a stop never waits for the control loop. Callbacks given to `on_trip` run once, in the
+    thread that tripped it (a node publishes the stop to the rest of its session)."""
+
+    def __init__(self):
+        super().__init__()
+        self.reason = ""
+        self._lock = threading.Lock()
+        self._callbacks: list = []
+
+    def trip(self, reason: str) -> None:
+        with self._lock:
+            if self.is_set():
+                return
+            self.reason = reason
+            self.set()
+            callbacks = list(self._callbacks)
+        for callback in callbacks:
+            try:
+                callback(reason)
+            except Exception:     # telling others must never keep the stop from this process
+                pass
+
+    def on_trip(self, callback) -> None:
+        with self._lock:
+            self._callbacks.append(callback)
 
 
 def terminate_on_sigterm():
@@ -24,12 +55,12 @@ def terminate_on_sigterm():
 
 
 class SignalWatch:
-    """Sets `event` the moment SIGINT or SIGTERM arrives, from a thread of its own: Python runs
+    """Trips `event` (an EmergencyStop) the moment SIGINT or SIGTERM arrives, from a thread of its own: Python runs
     its own handlers (KeyboardInterrupt, Terminated) only between the main thread's bytecodes,
     which may be after a long kernel call; an actuator that must stop at once watches the event.
     It reads the wakeup fd that CPython's C-level handler writes each signal's number to."""
 
-    def __init__(self, event: threading.Event):
+    def __init__(self, event: EmergencyStop):
         self.event = event
         self._reader = self._previous = None
 
@@ -52,8 +83,9 @@ class SignalWatch:
                 return
             if not data:
                 return
-            if stopping & set(data):
-                self.event.set()
+            arrived = stopping & set(data)
+            if arrived:
+                self.event.trip(f"{signal.Signals(min(arrived)).name} arrived")
 
     def __exit__(self, *exc) -> None:
         if self._reader is None:

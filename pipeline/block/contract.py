@@ -48,6 +48,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..signals import EmergencyStop
 from .compiled import FUNCTION_ROLES, Compiled
 from .params import Param
 from .ports import In, Out, port_arg
@@ -58,6 +59,10 @@ _REGISTRY: dict[str, type["Block"]] = {}
 # ------------------------------------------------------------------------- the contract
 def _no_event(kind: str, **fields) -> None:
     """Where a block's events go when nothing listens (a simulation, a test)."""
+
+
+def _no_age() -> float:
+    return 0.0
 
 
 def _no_lab(path, params, device, ports):
@@ -73,8 +78,11 @@ class RunContext:
     "never" (a simulation, `--shadow`), "auto" (`--arm`: as soon as its gate opens) or
     "operator" (when the operator says so: `operator_armed` is set); emit(kind, **fields): an
     event the terminal shows and the recording keeps (a limit hit, arming, a device error),
-    callable from any thread; estop: set when the run must stop stimulating now; shadow: the
-    run's actuators are disarmed (they drive nothing, and record what they would have sent)."""
+    callable from any thread; estop: tripped when the run must stop stimulating now (its
+    `reason` says why), to trip too when a device fails (the node tells the rest of the
+    session); shadow: the run's actuators are disarmed (they drive nothing, and record what
+    they would have sent); inputs_age(): seconds since the node's inputs from other nodes last
+    all arrived by their deadline (0 when the node has none, or the run is not live)."""
 
     live: bool = False
     session: str = "local"
@@ -89,8 +97,10 @@ class RunContext:
     #: the operator said arm (arming "operator"): set by the terminal's key or `rehabflow arm`
     operator_armed: threading.Event = field(default_factory=threading.Event)
     #: an emergency stop (Space, `rehabflow estop`, the session's estop topic, Ctrl-C or SIGTERM
-    #: arriving): an actuator stops at once, whatever its thread
-    estop: threading.Event = field(default_factory=threading.Event)
+    #: arriving, a node of the session lost, a device error): an actuator stops at once,
+    #: whatever its thread
+    estop: EmergencyStop = field(default_factory=EmergencyStop)
+    inputs_age: object = _no_age
 
 
 @dataclass

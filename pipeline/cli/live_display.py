@@ -56,7 +56,7 @@ class LiveDisplay(Listener):
 
     def _on_key(self, key: str) -> None:
         if key == " ":
-            self.controls.estop.set()
+            self.controls.estop.trip("Space at the terminal")
             self.events.append("EMERGENCY STOP (Space)")
         elif key in "aA":
             self.controls.operator_armed.set()

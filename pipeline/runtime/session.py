@@ -108,9 +108,10 @@ class Session:
         if live is not None and live.live:
             pacer = Pacer(self.model.base_rate, live.speed, self.frame, live.overrun, warn)
         delivery = _Delivery(self, listeners, pacer is not None)
-        run = run or RunContext(arming=live.arming if live is not None else "never",
-                                shadow=live is not None and live.shadow)
+        run = run or RunContext()           # the run's own, or one whose controls the caller holds
         run.live, run.emit, run.frame, run.lab_model = pacer is not None, delivery.emit, self.frame, LabModel
+        run.arming = live.arming if pacer is not None else "never"      # a simulation never arms
+        run.shadow = pacer is not None and live.shadow
         for listener in listeners:
             listener.begin(self)
         ending = Ending("failed", "the run did not start")

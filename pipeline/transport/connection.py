@@ -33,12 +33,14 @@ class Connection:
     a `rehabflow status` query is answered with; `log` reports what went wrong on the way."""
 
     def __init__(self, plan, kind: str, name: str, *, post, status, log, listen=(), connect=(),
-                 mode: str = "peer", tls=None, connect_timeout: float = 30.0):
+                 mode: str = "peer", tls=None, connect_timeout: float = 30.0, urgent=None):
         self.plan, self.kind, self.name = plan, kind, name
         self.session_id = plan.session
         self.listen, self.connect, self.mode = list(listen), list(connect), mode
         self.tls, self.connect_timeout = tls, connect_timeout
         self._post, self._status, self._log = post, status, log
+        #: urgent(tag, key, detail), in zenoh's thread: an estop, a token gone (Control.urgent)
+        self._urgent = urgent or (lambda tag, key, detail: None)
         self.zenoh_session = None
         self._declared: list = []      # zenoh objects that must live as long as the session
         self._progress_publisher = None
@@ -61,13 +63,23 @@ class Connection:
             self.subscribe(keys.members_key(session_id, kind, "event"),
                            lambda sample: post((Tag.EVENT, str(sample.key_expr), sample.payload.to_bytes())))
             self.keep(self.zenoh_session.liveliness().declare_subscriber(
-                keys.members_key(session_id, kind),
-                lambda sample: post((Tag.ALIVE, str(sample.key_expr), str(sample.kind))), history=True))
-        self.subscribe(keys.control_key(session_id, "*"),
-                       lambda sample: post((Tag.CONTROL, str(sample.key_expr), sample.payload.to_bytes())))
+                keys.members_key(session_id, kind), self._on_token, history=True))
+        self.subscribe(keys.control_key(session_id, "*"), self._on_control)
         self._progress_publisher = self.declare_publisher(self._own_key("progress"), **NEVER_DROP)
         self._event_publisher = self.declare_publisher(self._own_key("event"), **NEVER_DROP)
         self.keep(self.zenoh_session.declare_queryable(self._own_key("status"), self._on_status_query))
+
+    def _on_token(self, sample) -> None:
+        key, kind = str(sample.key_expr), str(sample.kind)
+        if not kind.endswith("PUT"):
+            self._urgent(Tag.ALIVE, key, kind)
+        self._post((Tag.ALIVE, key, kind))
+
+    def _on_control(self, sample) -> None:
+        key, payload = str(sample.key_expr), sample.payload.to_bytes()
+        if key.endswith("/estop"):
+            self._urgent(Tag.CONTROL, key, payload)
+        self._post((Tag.CONTROL, key, payload))
 
     def _own_key(self, what: str) -> str:
         return keys.service_key(self.session_id, self.kind, self.name, what)

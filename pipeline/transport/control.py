@@ -5,7 +5,12 @@
 - events: a member's ready, finished, failed, lost, missing (JSON), which keep the membership
   current and go to the member's `on_event`;
 - control: `stop` ends the session at a sample (a stop_simulation) or now (a failure, a loss,
-  Ctrl-C); `start` is the leader's go in a live run.
+  Ctrl-C); `start` is the leader's go in a live run; `estop` stops every stimulator, `arm`
+  arms those waiting for the operator.
+
+An emergency stop does not wait for the member's event loop (which a live node runs between
+frames): `urgent` is called in zenoh's own thread for an estop and for a member's liveliness
+token going, and trips `estop` at once; a stimulator watches it from its own thread.
 
 A member learns a stop from the others exactly as from itself: `stop_session` publishes it and
 hands it to this member's own handler. It also learns a stop sample from whoever knew it when
@@ -18,7 +23,9 @@ import json
 import threading
 import time
 
+from ..signals import EmergencyStop
 from . import keys
+from .event_loop import Tag
 from .membership import MemberState
 
 
@@ -42,7 +49,7 @@ class Control:
         self.stop_at: int | None = None      # the session ends at this sample (stop_simulation)
         self.stop_now: Stop | None = None    # the session ends after the current window
         self.go_at: float | None = None      # monotonic: live, the leader's go; else this member's start
-        self.estop = threading.Event()       # an emergency stop was called (@control/estop)
+        self.estop = EmergencyStop()         # stimulation must stop now (@control/estop, a member lost)
         self.operator_armed = threading.Event()    # the operator said arm (@control/arm)
         self.completed = 0                   # windows completed (what flush_progress announces)
         self._progress_sent = 0              # what it last told the others
@@ -124,12 +131,35 @@ class Control:
             return
         if what == "stop":
             self._on_stop(body)
-        elif what == "estop":        # stimulation stops at once (the actuators watch this)
-            self.estop.set()
+        elif what == "estop":        # tripped already by urgent(); said here, in the loop's thread
             self._journal.note(f"emergency stop by {body.get('by', '?')}: {body.get('reason', '')}")
         elif what == "arm":
             self.operator_armed.set()
             self._journal.note(f"the operator armed the actuators ({body.get('by', '?')})", loud=False)
+
+    def urgent(self, tag, key: str, detail) -> None:
+        """In zenoh's thread, before the message reaches the event loop: an estop (detail: its
+        payload), or a liveliness token that went (detail: the sample kind). Either trips
+        `estop` now. A token goes at the end of a member's run only after its "finished" event
+        and a linger of seconds, so a member still counted as running has died or hung up."""
+        if tag is Tag.CONTROL:
+            try:
+                body = json.loads(detail)
+            except ValueError:
+                body = {}
+            body = body if isinstance(body, dict) else {}
+            self.estop.trip(f"emergency stop by {body.get('by', '?')}: {body.get('reason', '')}".rstrip(": "))
+            return
+        token = keys.parse_token(key)
+        if token is None or str(detail).endswith("PUT"):
+            return
+        member = self._membership.members.get(token.member)
+        if member is None or token.member == self._membership.own_key or member.token is None \
+                or member.token.nonce != token.nonce:
+            return
+        if member.state in (MemberState.FINISHED, MemberState.FAILED):
+            return
+        self.estop.trip(f"{member.label} left the session (its liveliness token went)")
 
     def _on_stop(self, body: dict) -> None:
         sample = body.get("sample")

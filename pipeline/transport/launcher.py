@@ -141,7 +141,7 @@ class Launcher:
         event.wait()
         collector = self.collector
         if collector is not None and collector.connection.is_open:
-            collector.connection.publish_control(what, reason="the operator")
+            collector.connection.publish_control(what, reason=getattr(event, "reason", "") or "the operator")
 
     def _start_node(self, name, listen, connect, wait_for) -> None:
         if self.threads:

@@ -43,6 +43,7 @@ ends; results beyond the stop sample are discarded by whoever collects them.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 
@@ -103,6 +104,7 @@ class NodeRunner(Participant):
                            [member for (kind, _), member in members.items() if kind == "observer"]
         self._own_changes = [change for change in plan.changes if plan.model.blocks[change.block].node == name]
         self._missing_noted_at = {}
+        self._inputs_fresh_at: float | None = None   # live: when every input last came by its deadline
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
         self.timing: NodeTiming | None = None     # a live run's frame timing (declare())
@@ -166,11 +168,12 @@ class NodeRunner(Participant):
                     self.node.check_param(change.block, change.param, change.value)
                 if self.plan.live.live:
                     self.node.live_check()       # before anything of the world is opened
+                self.control.estop.on_trip(self._tell_the_session)
                 self.node.open(RunContext(live=self.plan.live.live, session=self.session_id, frame=self.plan.frame,
                                           arming=self.plan.live.arming, shadow=self.plan.live.shadow,
                                           emit=self._emit, lab_model=LabModel,
                                           operator_armed=self.control.operator_armed,
-                                          estop=self.control.estop))
+                                          estop=self.control.estop, inputs_age=self._inputs_age))
                 if self.plan.live.live:
                     self.node.warm_up()          # every kernel has run once before anything arms
             except Exception as exc:
@@ -224,6 +227,24 @@ class NodeRunner(Participant):
         self.close()
         return outcome
 
+    def _tell_the_session(self, reason: str) -> None:
+        """This node's emergency stop tripped (a device error, a member lost, an estop heard):
+        every other member's stimulators stop too. From a thread of its own: the trip may come
+        from within a zenoh callback."""
+        def publish():
+            try:
+                self.connection.publish_control("estop", reason=reason)
+            except Exception as exc:          # the session may be closing
+                self.journal.log(f"could not pass the emergency stop on: {exc}")
+        threading.Thread(target=publish, name="rehabflow-estop", daemon=True).start()
+
+    def _inputs_age(self) -> float:
+        """RunContext.inputs_age: seconds since every input from another node last arrived by
+        its deadline (0 before the first frame, and for a node with no such input)."""
+        if self._inputs_fresh_at is None:
+            return 0.0
+        return time.monotonic() - self._inputs_fresh_at
+
     def _emit(self, kind: str, **fields) -> None:
         """An I/O block's event (RunContext.emit): to the session (the collector records it)."""
         self.connection.publish_event("block", event={"kind": kind, "node": self.name, **fields})
@@ -240,6 +261,8 @@ class NodeRunner(Participant):
         timing = self.timing
         if timing is not None:
             timing.start(control.go_at)
+            if self.inputs:        # their age counts from the start: inputs that never come are stale
+                self._inputs_fresh_at = time.monotonic()
             node.start(control.go_at)
         changes = list(self._own_changes)
         if node.plan.ahead:
@@ -276,6 +299,9 @@ class NodeRunner(Participant):
                 if window >= self._credit_limit:
                     self._wait_credit(window)
             flags = self._gather(window, start, length, deadline) if self.inputs else 0
+            if timing is not None and counters.held + counters.zeros == missed_before and \
+                    any(ticks(start, length, inp.ratio) for inp in self.inputs):    # (a frame of none tells nothing)
+                self._inputs_fresh_at = time.monotonic()
             if control.stop_at is not None:        # it may have arrived while waiting
                 if start >= control.stop_at:
                     return

@@ -57,7 +57,8 @@ class Participant:
         self.loop = EventLoop(self.handle, None if plan.live.live else self._on_idle, name)
         self.connection = Connection(plan, self.kind, name, post=self.loop.post, status=self.status,
                                      log=self.journal.log, listen=listen, connect=connect, mode=mode,
-                                     tls=tls, connect_timeout=connect_timeout)
+                                     tls=tls, connect_timeout=connect_timeout,
+                                     urgent=lambda *message: self.control.urgent(*message))
         self.membership = Membership(plan, self.kind, name, wait_for, connection=self.connection,
                                      loop=self.loop, journal=self.journal, on_lost=self.on_lost)
         self.control = Control(plan, self.kind, name, connection=self.connection,
