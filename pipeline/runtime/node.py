@@ -189,6 +189,9 @@ class Node:
             for name, port in ports:
                 rows = ticks(k0, n, port.ratio)
                 data = np.asarray(produced[name], dtype=self._frames[port.frame_var].dtype)
+                if data.size != rows * port.width:
+                    raise RunFailure(self.name, info.name, f"produce() gave {data.shape} samples on port "
+                                     f"'{name}' for samples {k0}…{k0 + n - 1}: expected {rows} rows of {port.width}")
                 self._frames[port.frame_var][:rows] = data.reshape(rows, port.width)
 
     def _consume(self, k0: int, done: int) -> None:
