@@ -1,6 +1,7 @@
 """The `rehabflow` command line: a click group (`app`) and its commands, one module per kind —
 graphs (validate, blocks, draw, schema), running (run), recordings (inspect, export, repair, diff,
-replay), viewing (view, report), calibrate, scan, emulate, sessions (node, router, status, tap, estop, arm).
+replay), viewing (view, report), calibrate, scan, emulate (rehastim2), sessions (node, router,
+status, tap, estop, arm).
 The commands parse arguments and print; the work is done by library functions of the engine.
 """
 from . import calibrate, emulate, graphs, recordings, running, scan, sessions, viewing   # each adds its commands
