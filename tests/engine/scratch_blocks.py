@@ -177,3 +177,39 @@ class ScratchActuator(IOBlock):
 SCRATCH_TYPES = SCRATCH_TYPES + (ScratchActuator,)
 for _cls in (ScratchActuator,):
     registry().pop(_cls.type)
+
+
+class ScratchTrouble(IOBlock):
+    """A source of zeros that makes trouble for its node from `at` seconds of sample clock on:
+    stall (one produce() that sleeps `seconds`: a hung loop), slow (every produce() sleeps
+    `seconds`: frames overrun), raise (an exception: the run fails). `began` is the monotonic
+    instant the trouble began (for tests that time what follows).
+
+    y(k) = 0
+    """
+
+    type = "scratch_trouble"
+    domain = "scratch"
+    params = (Param("trouble", "choice", default="stall", choices=("stall", "slow", "raise")),
+              Param("at", "float", default=1.0, unit="s", range="[0, inf)", doc="when the trouble begins"),
+              Param("seconds", "float", default=0.5, unit="s", range="[0, 10]", doc="stall / slow: how long"))
+    outputs = (Out("out", width=1),)
+    began: float | None = None          # the last run's (class-wide: the test has no instance)
+
+    def open(self, ctx):
+        self.ctx, self.troubled = ctx, False
+        ScratchTrouble.began = None
+
+    def produce(self, k0, n):
+        if k0 >= self.p.at * self.ctx.base_rate and (not self.troubled or self.p.trouble == "slow"):
+            if not self.troubled:
+                self.troubled, ScratchTrouble.began = True, time.monotonic()
+            if self.p.trouble == "raise":
+                raise RuntimeError("the scratch source failed on purpose")
+            time.sleep(self.p.seconds)
+        ratio = round(self.ctx.base_rate / self.ctx.fs)
+        return {"out": np.zeros((-(-(k0 + n) // ratio) - -(-k0 // ratio), 1))}     # one row per tick
+
+
+SCRATCH_TYPES = SCRATCH_TYPES + (ScratchTrouble,)
+registry().pop(ScratchTrouble.type)
