@@ -232,8 +232,8 @@ class Envelope:
         if abs(current - last) > limits.max_step + 1e-12:
             stepped = last + math.copysign(limits.max_step, current - last)
             current = hit("max_step", current, last if refuse else stepped)
-        current = min(self._on_grid(current, last), self._on_grid(limits.max_current, math.inf),
-                      self._on_grid(charge_current, math.inf))       # the upper limits win
+        current = min(self._on_grid(current, last), self._grid_below(limits.max_current),
+                      self._grid_below(charge_current))               # the upper limits win
         current = self._on_time(channel, limits, current, period, hit)
         self.last_current[channel] = current
         return current, float(width), hits
@@ -243,6 +243,10 @@ class Envelope:
         steps = current / self.device.current_step
         rounded = math.floor(steps + 1e-9) if current >= last else math.ceil(steps - 1e-9)
         return rounded * self.device.current_step
+
+    def _grid_below(self, limit: float) -> float:
+        """The largest current on the device's grid at or below an upper limit."""
+        return math.floor(limit / self.device.current_step + 1e-9) * self.device.current_step
 
     def _on_time(self, channel: int, limits: ChannelLimits, current: float, period: float, hit) -> float:
         if channel in self.locked_off:

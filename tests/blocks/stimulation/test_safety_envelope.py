@@ -120,6 +120,15 @@ def test_the_charge_is_that_of_the_pulse_the_device_delivers():
     assert currents[1] == 100.0 and [h.limit for h in hits] == ["max_charge"]     # 100 mA × 20 µs = 2 µC
 
 
+def test_an_upper_limit_below_the_last_current_rounds_down_not_towards_it():
+    # Found by the property test: at 1 mA, 126 µs is 0.126 µC; a 0.125 µC limit allows 0.99 mA,
+    # which must become 0 mA (the grid below the limit), not 1 mA (the grid towards the last current).
+    env = envelope(max_current=1.5, max_pulse_width=126.0, max_charge=0.125, max_step=1.0)
+    assert send(env, 1.5, w1=0.0)[0][1] == 1.0         # 1.5 mA allowed is 1 mA on the grid
+    currents, _, hits = send(env, 1.0, w1=126.0)
+    assert currents[1] == 0.0 and [h[1] for h in hits if h[0] == 1] == ["max_charge"]
+
+
 def test_an_upper_limit_wins_over_the_step_limit():
     env = envelope(max_step=3.0)
     for _ in range(5):
