@@ -56,13 +56,13 @@ def design(model) -> dict:
     designed with scipy.signal.butter; the chain's structure asserted)."""
     from scipy.signal import butter, sosfilt
     blocks = {name: info for name, info in model.blocks.items()}
-    expect = {"chain.hold": "rate_transition", "chain.subject": "emg_synthetic", "chain.daq": "emg_source",
+    expect = {"chain.emg_in.hold": "rate_transition", "chain.emg_in.subject": "emg_synthetic", "chain.emg_in.daq": "emg_source",
               "chain.comb": "comb_filter", "chain.env": "emg_envelope", "chain.normalize": "emg_normalize",
               "chain.threshold": "intent_threshold", "chain.law": "stim_intensity_law",
               "stimulator": "unit_delay"}
     assert {n: b.cls.type for n, b in blocks.items()} == expect, "the numpy version follows emg_intent.yaml"
     fs = model.base_rate
-    subject, daq = blocks["chain.subject"].inst, blocks["chain.daq"].inst
+    subject, daq = blocks["chain.emg_in.subject"].inst, blocks["chain.emg_in.daq"].inst
     s, q = subject.p, daq.p
     assert daq.p.backend == "synthetic" and blocks["chain.env"].inst.p.method == "lowpass"
     band = butter(s.band_order, list(s.band), btype="bandpass", fs=fs, output="sos")

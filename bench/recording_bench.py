@@ -113,7 +113,7 @@ def replay_speed(minutes, folder):
 def bytes_per_hour(folder, seconds=120):
     model = load_model(EMG)
     samples = int(seconds * model.base_rate)
-    for sig in (("chain.daq", "out"), ("chain.normalize", "out")):
+    for sig in (("chain.emg_in.daq", "out"), ("chain.normalize", "out")):
         sizes = {}
         for codec in ("zstd", "lz4", "none"):
             path = folder / f"{sig[0]}-{codec}.mcap"

@@ -1,18 +1,22 @@
 # The EMG intent chain of the paper (section 3.2 and Figure 10; eq. 16, 17, 26), as a subsystem.
-# A synthetic subject's surface EMG, contaminated by the artifacts and M-waves of the stimulation
-# it receives on `stim`, is sampled, cleaned by the comb filter, turned into the envelope and the
-# intent coefficient α, thresholded into grasp/release and converted into per-channel currents.
+# Surface EMG — by default a synthetic subject's, contaminated by the artifacts and M-waves of
+# the stimulation it receives on `stim` — is cleaned by the comb filter, turned into the envelope
+# and the intent coefficient α, thresholded into grasp/release and converted into per-channel
+# currents.
 #
-#   stim ─► hold ─► subject ─► daq ─► comb ─► env ─► normalize ─┬─► threshold ─► intent, onsets
-#                                                                └─► law ───────► current, …
+#   stim ─► emg_in ─► comb ─► env ─► normalize ─┬─► threshold ─► intent, onsets
+#                                                └─► law ───────► current, …
 #
 # `stim` is the stimulator command [FPL, EDC] in mA at the pulse rate (the law's `current`);
-# the caller closes the loop through a delay (see graphs/emg_intent.yaml).
+# the caller closes the loop through a delay (see graphs/emg_intent.yaml). `emg_input` chooses
+# where the EMG comes from: emg_in_synthetic.yaml (the simulated subject), emg_in_daq.yaml (a DAQ
+# card), emg_in_lsl.yaml (an amplifier over LSL); all in this folder.
 graph: emg_intent_chain
 rate: 2000
 frame: 20
 
 params:
+  emg_input: emg_in_synthetic.yaml   # the EMG in: emg_in_synthetic.yaml, emg_in_daq.yaml or emg_in_lsl.yaml
   emg_rate: 2000          # Hz, EMG sampling rate (the rate the subject and the chain run at)
   stim_rate: 20           # Hz, stimulation frequency: the comb's N_s = emg_rate / stim_rate = 100
   seed: 1                 # the synthetic subject's noise
@@ -35,13 +39,11 @@ params:
 
 inputs: [stim]
 outputs: [alpha, intent, grasp_onset, release_onset, current, pulse_width, frequency, invalid,
-          nan_count, emg, filtered, envelope, activation, clean]
+          nan_count, emg, filtered, envelope]
 
 blocks:
-  hold:      {type: rate_transition, rate: ${emg_rate}, doc: "the stimulator command, held at the EMG rate"}
-  subject:   {type: emg_synthetic, seed: ${seed}, activation: ${activation}, emg_amplitude: ${emg_amplitude},
-              coupling: ${coupling}, stim_rate: ${stim_rate}}
-  daq:       {type: emg_source, backend: synthetic, doc: "EMG sampling: ±10 V, 16 bit"}
+  emg_in:    {type: "${emg_input}", emg_rate: ${emg_rate}, stim_rate: ${stim_rate}, seed: ${seed},
+              activation: ${activation}, emg_amplitude: ${emg_amplitude}, coupling: ${coupling}}
   comb:      {type: comb_filter, stim_rate: ${stim_rate}}
   env:       {type: emg_envelope, method: lowpass, cutoff: ${cutoff}, order: 2}
   normalize: {type: emg_normalize, rest: ${emg_rest}, max: ${emg_max}}
@@ -51,8 +53,8 @@ blocks:
               level: ${level}, min_current: ${min_current}, max_current: ${max_current}}
 
 wires:
-  - stim -> hold -> subject.stim
-  - subject.out -> daq -> comb -> env.in
+  - stim -> emg_in.stim
+  - emg_in.emg -> comb -> env.in
   - env.out -> normalize -> law.alpha
   - normalize -> threshold
   - normalize -> alpha
@@ -64,8 +66,6 @@ wires:
   - law.frequency -> frequency
   - law.invalid -> invalid
   - law.nan_count -> nan_count
-  - daq -> emg
+  - emg_in.emg -> emg
   - comb -> filtered
   - env.out -> envelope
-  - subject.activation -> activation
-  - subject.clean -> clean

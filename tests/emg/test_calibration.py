@@ -83,7 +83,7 @@ def test_from_an_mcap_session_equals_the_synthetic_measurement(profile, tmp_path
     for level in ("rest", "max"):
         status = main(["run", str(GRAPH), "--profile", str(profile), "--duration", "4", "-q",
                        "--set", f"chain.activation=[{{{level}: 4}}]", *off,
-                       "--record", str(tmp_path / f"{level}.mcap"), "--record-taps", "chain.daq.out"])
+                       "--record", str(tmp_path / f"{level}.mcap"), "--record-taps", "chain.emg_in.daq.out"])
         assert status == 0
     recorded = calibrate(GRAPH, profile, rest=tmp_path / "rest.mcap", maximum=tmp_path / "max.mcap", write=False)
     synthetic = calibrate(GRAPH, profile, seconds=4.0, write=False)

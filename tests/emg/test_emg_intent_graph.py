@@ -76,14 +76,14 @@ def crossings(x, level, up):
 def test_the_loop_feeds_back_what_the_law_commands(subject):
     s = closed_loop(subject)
     current = s["chain.law.current"]                    # 20 Hz, one row per pulse
-    applied = s["chain.hold.out"][::100]                # what the subject is stimulated with
+    applied = s["chain.emg_in.hold.out"][::100]                # what the subject is stimulated with
     assert np.array_equal(applied[1:], current[:-1]) and np.all(applied[0] == 0)
     # FES is on: both arrays stimulate, in the paper's 2–15 mA range
     for channel in (0, 1):
         on = current[:, channel][current[:, channel] > 0]
         assert len(on) > 20 and on.min() >= 2.0 and on.max() <= 15.0
     # and the raw EMG is dominated by the artifacts: the pulse samples stand far out
-    raw = s["chain.daq.out"]
+    raw = s["chain.emg_in.daq.out"]
     pulses = raw[::100][current.max(axis=1)[np.r_[0, np.arange(len(current) - 1)]] > 5]
     assert np.median(np.abs(pulses)) > 10 * np.median(np.abs(raw))
 
@@ -91,7 +91,7 @@ def test_the_loop_feeds_back_what_the_law_commands(subject):
 @pytest.mark.parametrize("subject", [1, 2, 3])
 def test_alpha_follows_the_ground_truth_activation_with_fes_on(subject):
     s = closed_loop(subject)
-    r = np.corrcoef(s["chain.subject.activation"], s["chain.normalize.out"])[0, 1]
+    r = np.corrcoef(s["chain.emg_in.subject.activation"], s["chain.normalize.out"])[0, 1]
     print(f"subject {subject}: r(α, activation) = {r:.4f}")
     assert r >= 0.9
 
@@ -99,7 +99,7 @@ def test_alpha_follows_the_ground_truth_activation_with_fes_on(subject):
 @pytest.mark.parametrize("subject", [1, 2, 3])
 def test_intent_onsets_within_100_ms_and_no_chatter(subject):
     s = closed_loop(subject)
-    truth = s["chain.subject.activation"]
+    truth = s["chain.emg_in.subject.activation"]
     for event, up in (("grasp_onset", True), ("release_onset", False)):
         expected = crossings(truth, 0.3, up)
         detected = np.flatnonzero(s[f"chain.threshold.{event}"])
@@ -149,7 +149,7 @@ def test_the_noise_band_keeps_the_grasps_and_delays_only_the_releases(subject):
     plain = Session(model).run(int(model.duration * FS)).signals
     grasp, release = "chain.threshold.grasp_onset", "chain.threshold.release_onset"
     assert np.array_equal(s[grasp], plain[grasp])
-    truth = crossings(s["chain.subject.activation"], 0.3, False)
+    truth = crossings(s["chain.emg_in.subject.activation"], 0.3, False)
     before, after = (np.flatnonzero(run[release]) for run in (plain, s))
     print(f"subject {subject} release latency ms: {(before - truth) / FS * 1000} without the noise band, "
           f"{(after - truth) / FS * 1000} with it")

@@ -117,8 +117,8 @@ def events(profile, recording, set_args=()):
     EMG read from the recording (emg_source's file backend, resampled to 2 kHz) until its end.
     Each run is made once per module (two tests count the same ramps)."""
     flat = load_graph(str(GRAPH), profile=str(profile), set_args=list(set_args))
-    flat = flat.with_params("chain.daq", "test", backend="file", file=str(recording), resample=True)
-    signals = Session(validate(flat.without_inputs("chain.daq")), taps=EVENTS).run(10 ** 8).signals
+    flat = flat.with_params("chain.emg_in.daq", "test", backend="file", file=str(recording), resample=True)
+    signals = Session(validate(flat.without_inputs("chain.emg_in.daq")), taps=EVENTS).run(10 ** 8).signals
     return tuple(np.flatnonzero(signals[name]) / FS for name in EVENTS)
 
 

@@ -18,8 +18,8 @@ from pipeline.validation import load_model
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "recordings" / "emg_intent-sample.mcap"
-SOURCES = ["rehabflow/local/chain.subject/out", "rehabflow/local/chain.subject/activation",
-           "rehabflow/local/chain.subject/clean", "rehabflow/local/chain.daq/out"]   # topics
+SOURCES = ["rehabflow/local/chain.emg_in.subject/out", "rehabflow/local/chain.emg_in.subject/activation",
+           "rehabflow/local/chain.emg_in.subject/clean", "rehabflow/local/chain.emg_in.daq/out"]   # topics
 THRESHOLD = ["chain.threshold.state", "chain.threshold.grasp_onset", "chain.threshold.release_onset"]
 
 

@@ -21,7 +21,7 @@ def test_the_sample_is_small_and_complete():
 def test_replaying_the_sample_reproduces_every_channel():
     rec = load(SAMPLE)
     plan = plan_replay(rec)
-    assert {"chain.subject", "chain.daq"} <= set(plan.substituted)   # the acquisition blocks
+    assert {"chain.emg_in.subject", "chain.emg_in.daq"} <= set(plan.substituted)   # the acquisition blocks
     signals = Session(plan.model, frame=1000).run(plan.samples).signals
     for name, sig in rec.signals.items():
         assert signals[name].tobytes() == sig.data.tobytes(), name

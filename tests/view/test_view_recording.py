@@ -24,7 +24,7 @@ def test_export_rrd_holds_every_sample_of_the_layout(tmp_path, capsys):
     assert f"wrote 7 signals in 6 panels to {out}" in capsys.readouterr().out
     rec = load(SAMPLE)
     assert blueprint_count(out) == 1
-    for name in ("chain.daq.out", "chain.normalize.out", "chain.law.current"):
+    for name in ("chain.emg_in.daq.out", "chain.normalize.out", "chain.law.current"):
         t, rows = scalars(out, "/" + name.replace(".", "/"))
         sig = rec[name]
         assert np.allclose(t, sig.t) and np.array_equal(rows.reshape(sig.data.shape), sig.data)
@@ -38,8 +38,8 @@ def test_a_long_recording_is_shown_as_a_min_max_overview(tmp_path):
     # 4 line signals at 2 kHz for 10 s (+ 2 × 20 Hz): 2 rows per bucket, all within the budget
     assert done.bucket_seconds == pytest.approx(2 * 10.0 * 6 / 20_000)
     bucket = int(round(done.bucket_seconds * 2000))
-    raw = rec["chain.daq.out"].data
-    t, rows = scalars(out, "/chain/daq/out")
+    raw = rec["chain.emg_in.daq.out"].data
+    t, rows = scalars(out, "/chain/emg_in/daq/out")
     whole = len(raw) // bucket
     expected = np.stack([raw[:whole * bucket].reshape(whole, bucket).min(axis=1),
                          raw[:whole * bucket].reshape(whole, bucket).max(axis=1)], axis=1).reshape(-1)
@@ -59,8 +59,8 @@ def test_a_stretch_at_full_resolution(tmp_path):
     done = convert(SAMPLE, Targets(rrd=out), start=2.0, end=3.5, max_points=20_000)
     done.close()
     assert done.bucket_seconds is None            # 1.5 s fits the budget
-    t, rows = scalars(out, "/chain/daq/out")
-    raw = load(SAMPLE)["chain.daq.out"].data
+    t, rows = scalars(out, "/chain/emg_in/daq/out")
+    raw = load(SAMPLE)["chain.emg_in.daq.out"].data
     assert np.allclose(t, np.arange(4000, 7000) / 2000.0) and np.array_equal(rows[:, 0], raw[4000:7000])
 
 
@@ -87,8 +87,8 @@ def test_a_truncated_recording_is_shown_as_far_as_it_goes(tmp_path, capsys):
     assert cli_main(["view", str(cut), "--rrd", str(out), "--web", "--web-port", "0", "--serve-seconds", "0"]) == 0
     shown = capsys.readouterr()
     assert "warning:" in shown.err and "the file ends early" in shown.err and "shown as far as it goes" in shown.err
-    t, rows = scalars(out, "/chain/daq/out")
-    raw = load(SAMPLE)["chain.daq.out"].data
+    t, rows = scalars(out, "/chain/emg_in/daq/out")
+    raw = load(SAMPLE)["chain.emg_in.daq.out"].data
     assert 0 < len(t) < len(raw) and np.array_equal(rows[:, 0], raw[: len(t)])
     assert texts(out, "/text/viewer") == []
 
