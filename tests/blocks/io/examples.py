@@ -62,4 +62,10 @@ EXAMPLES = {
     "analog_out": [dict(params={"channels": ["ao0"], "lab": LOOP, "latency": 4, "safe": 0.0,
                                 "output_range": [-1, 1], "scale": 0.5},
                         inputs={"in": np.sin(k / 5.0) * 3.0}, rate=1000.0, samples=N)],
+    # not live: no port is opened, the envelope is applied to every update and its hits are events
+    "rehastim2": [dict(params={"channels": [1, 2], "frequency": 20, "pulse_width": [200, 250],
+                               "envelope": {"max_current": 12, "max_pulse_width": 300, "frequency": [10, 50],
+                                            "max_charge": 3, "max_step": 2, "max_on": 30}},
+                       inputs={"current": np.c_[10 + 8 * np.sin(k / 6.0), 4 * np.cos(k / 9.0) + 4]},
+                       rate=100.0, input_rates={"current": 20.0}, samples=N)],
 }
