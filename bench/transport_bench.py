@@ -66,7 +66,8 @@ def _ponger(endpoint, ready, orders):
 
 def raw_zenoh(rounds=3000):
     import zenoh
-    from pipeline.transport.config import free_port, zenoh_config
+    from pipeline.loopback import free_port
+    from pipeline.transport.config import zenoh_config
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     s = zenoh.open(zenoh_config(listen=[endpoint]))
     ctx = mp.get_context("spawn")
@@ -128,7 +129,8 @@ def _paced_sender(endpoint, n, ready):
 def raw_paced(n=3000):
     """Raw zenoh in the hop's own pattern: one frame per ms, put → the subscriber's thread."""
     import zenoh
-    from pipeline.transport.config import free_port, zenoh_config
+    from pipeline.loopback import free_port
+    from pipeline.transport.config import zenoh_config
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     s = zenoh.open(zenoh_config(listen=[endpoint]))
     sub = s.declare_subscriber("bench/paced", zenoh.handlers.FifoChannel(4096))
@@ -191,7 +193,7 @@ def _node_proc(graph, name, session, samples, speed, listen, connect, out):
 
 
 def run_chain(nodes: int, samples: int, speed):
-    from pipeline.transport.config import free_port
+    from pipeline.loopback import free_port
     graph = chain_graph(nodes)
     session = f"bench-{os.getpid()}-{nodes}-{int(time.time() * 1000) % 100000}"
     ports = [f"tcp/127.0.0.1:{free_port()}" for _ in range(nodes)]
@@ -269,7 +271,7 @@ def _victim(graph, session, endpoint, out):
 def kill_detection(rounds=5):
     """ms from SIGKILL of a node process to its peer node seeing its liveliness token go."""
     import signal as sig
-    from pipeline.transport.config import free_port
+    from pipeline.loopback import free_port
     graph = chain_graph(2)
     ctx = mp.get_context("spawn")
     times = []

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from ..errors import UserError
+from ..loopback import free_port
 from .app import cli
 
 # Commands import the engine's modules when they run, not when the CLI starts: `rehabflow
@@ -43,7 +44,7 @@ def view(recording, web, web_port, grpc_port, bind, rrd, start, end, max_points,
                       serve_port=grpc_port if web else None, bind=bind)
     with progress_bar(f"converting {Path(recording).name}", quiet) as advance:
         if viewer is not None:   # the address first: the page can load while the data comes
-            targets.serve_port = grpc_port or _free_port()
+            targets.serve_port = grpc_port or free_port()
             click.echo(f"open {viewer.url(grpc_url(targets))}")
             sys.stdout.flush()
         done = convert(recording, targets, start=start, end=end, max_points=max_points, full=full,
@@ -63,11 +64,6 @@ def view(recording, web, web_port, grpc_port, bind, rrd, start, end, max_points,
     finally:
         done.close()
         viewer.close()
-
-
-def _free_port() -> int:
-    from ..transport.config import free_port
-    return free_port()
 
 
 def _serve_until_interrupted(seconds) -> None:

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 from dataclasses import dataclass
 
 import zenoh
@@ -133,13 +132,6 @@ def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = Fa
     for key, value in settings.items():
         conf.insert_json5(key, json.dumps(value))
     return conf
-
-
-def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port nobody listens on right now (the OS picks it; zenoh then binds it)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind((host, 0))
-        return probe.getsockname()[1]
 
 
 def open_session(conf, listen=(), connect=()):

@@ -40,7 +40,7 @@ from ..runtime.pacing import LiveOptions
 from ..signals import Terminated
 from . import sessions
 from .collector import OBSERVER, Collector
-from .config import free_port
+from ..loopback import free_port
 from .control import Stop
 from .membership import MemberState
 from .node_runner import NodeRunner, build_node

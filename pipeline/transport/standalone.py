@@ -18,7 +18,7 @@ from ..errors import UserError, did_you_mean, one_of
 from ..signals import SignalWatch
 from ..validation import load_model, parse_change
 from . import sessions
-from .config import free_port
+from ..loopback import free_port
 from .keys import SESSION_ID
 from .node_runner import NodeRunner
 from .control import Stop

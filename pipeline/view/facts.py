@@ -60,20 +60,6 @@ class GraphFacts:
         return self.signals.get(name)
 
 
-def facts_of_model(model) -> GraphFacts:
-    """The facts of a validated Model (a run about to be viewed)."""
-    from ..validation import resolved_graph     # here: a recording's viewer needs no validation
-    resolved = resolved_graph(model)
-    signals = {}
-    for block, port in model.signals():
-        info = model.blocks[block]
-        name = f"{block}.{port}"
-        signals[name] = SignalFacts(name, model.signal_rate((block, port)), info.out_widths[port],
-                                    info.out_dtypes[port])
-    return GraphFacts(model.name, model.base_rate, resolved["blocks"], _wires(resolved), signals,
-                      list(model.flat.views))
-
-
 def facts_of_recording(name: str, base_rate: float, resolved_yaml: bytes | None, channels: list,
                        graph_text: str | None, graph_file: str = "graph.yaml") -> GraphFacts:
     """The facts of a recording: its resolved graph (attachment resolved.yaml), its channels'
@@ -88,7 +74,7 @@ def facts_of_recording(name: str, base_rate: float, resolved_yaml: bytes | None,
                                       meta.get("dtype", "float64"))
     blocks = resolved.get("blocks") or {}
     views = declared_views(graph_text, graph_file, set(blocks)) if graph_text else []
-    return GraphFacts(name, base_rate, blocks, _wires(resolved), signals, views)
+    return GraphFacts(name, base_rate, blocks, wires_of(resolved), signals, views)
 
 
 def declared_views(text: str, file: str, blocks: set) -> list[ViewSpec]:
@@ -111,7 +97,7 @@ def declared_views(text: str, file: str, blocks: set) -> list[ViewSpec]:
     return views
 
 
-def _wires(resolved: dict) -> list[tuple[str, str]]:
+def wires_of(resolved: dict) -> list[tuple[str, str]]:
     out = []
     for text in resolved.get("wires") or []:
         src, _, dst = text.partition(" -> ")

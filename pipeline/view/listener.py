@@ -8,8 +8,9 @@ the kernels' thread.
 from __future__ import annotations
 
 from ..runtime import Listener
+from ..validation import resolved_graph
 from .blueprint import blueprint
-from .facts import GraphFacts, facts_of_model
+from .facts import GraphFacts, SignalFacts, wires_of
 from .layout import Layout, layout_for
 from .logger import FrameLogger
 from .sinks import Targets, open_stream
@@ -83,3 +84,16 @@ class ViewListener(Listener):
         """Stop serving (a gRPC server sink stays up for its viewers until then)."""
         if self._stream is not None:
             self._stream.disconnect()
+
+
+def facts_of_model(model) -> GraphFacts:
+    """The facts of a validated Model (a run about to be viewed)."""
+    resolved = resolved_graph(model)
+    signals = {}
+    for block, port in model.signals():
+        info = model.blocks[block]
+        name = f"{block}.{port}"
+        signals[name] = SignalFacts(name, model.signal_rate((block, port)), info.out_widths[port],
+                                    info.out_dtypes[port])
+    return GraphFacts(model.name, model.base_rate, resolved["blocks"], wires_of(resolved), signals,
+                      list(model.flat.views))

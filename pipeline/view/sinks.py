@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import Loc, UserError
-from ..transport.config import free_port
+from ..loopback import free_port
 
 LOOPBACK = "127.0.0.1"
 #: how long a spawned viewer may take to open its port, and how long it must then stay up

@@ -14,11 +14,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # module prefixes per layer, lowest first; a module belongs to the layer of its longest prefix
 LAYERS = [
-    ["pipeline.errors", "pipeline.frames", "pipeline.changes", "pipeline.paths", "pipeline.signals"],
+    ["pipeline.errors", "pipeline.frames", "pipeline.changes", "pipeline.paths", "pipeline.signals",
+     "pipeline.loopback"],
     ["pipeline.recording.format", "pipeline.recording.chunks", "pipeline.recording.reader",
      "pipeline.recording.diff", "pipeline.recording.export", "pipeline.recording.repair",
      "pipeline.recording"],                       # reading recordings: numpy and mcap only
     ["pipeline.graph"],                           # graph files parsed (they know no block)
+    ["pipeline.view"],                            # logging to rerun (the rerun_view block, the viewers)
     ["pipeline.block"],                           # the block contract
     ["blocks"],                                   # the block library
     ["pipeline.registry"],
@@ -26,6 +28,8 @@ LAYERS = [
     ["pipeline.compiler"],                        # compiled
     ["pipeline.runtime"],                         # run in one process
     ["pipeline.recording.writer", "pipeline.testing"],
+    ["pipeline.progress", "pipeline.view.listener", "pipeline.view.convert",   # what a run or a
+     "pipeline.draw", "pipeline.report"],                                      # recording looks like
     ["pipeline.replay", "pipeline.calibration", "pipeline.scan"],
     ["pipeline.transport"],                       # sent over zenoh
     ["pipeline.runner"],                          # what `rehabflow run` does

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from pipeline.frames import encode, signal_key
-from pipeline.transport.config import free_port, zenoh_config
+from pipeline.loopback import free_port
+from pipeline.transport.config import zenoh_config
 
 GRAPH = """\
 graph: pair

@@ -108,7 +108,7 @@ def test_a_recording_over_zenoh_has_one_message_per_frame_as_sent(tx, tmp_path):
 
 
 def test_nodes_run_through_a_router_as_clients(tx, tmp_path):
-    from pipeline.transport.config import free_port
+    from pipeline.loopback import free_port
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = tx.start_cli("router", "--listen", endpoint)
     reports = {n: tmp_path / f"{n}.json" for n in ("acquire", "filter", "control")}

@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from pipeline.transport.config import free_port
+from pipeline.loopback import free_port
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make certificates")
 

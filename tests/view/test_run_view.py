@@ -14,7 +14,7 @@ from pipeline.cli import main as cli_main
 from pipeline.runner import run
 from pipeline.validation import load_model
 from pipeline.view.entities import threshold_entity
-from pipeline.view.facts import facts_of_model
+from pipeline.view.listener import facts_of_model
 from pipeline.view.layout import layout_for
 from pipeline.view.sinks import Targets
 from pipeline.view.worker import LoggingThread
@@ -28,14 +28,14 @@ REACH = ROOT / "graphs" / "reach_to_grasp.yaml"
 
 def test_a_run_saved_to_rrd_holds_every_sample_and_the_layout(tmp_path):
     out = tmp_path / "emg.rrd"
-    report = run(EMG, duration=6.0, taps=["chain.daq.out", "chain.normalize.out", "chain.threshold.grasp_onset",
+    report = run(EMG, duration=6.0, taps=["chain.emg_in.daq.out", "chain.normalize.out", "chain.threshold.grasp_onset",
                                           "chain.law.current"], view=Targets(rrd=out))
     signals = report.result.signals
     assert blueprint_count(out) == 1
-    t, raw = scalars(out, "/chain/daq/out")
-    assert len(t) == len(signals["chain.daq.out"]) == 12000
+    t, raw = scalars(out, "/chain/emg_in/daq/out")
+    assert len(t) == len(signals["chain.emg_in.daq.out"]) == 12000
     assert np.allclose(t, np.arange(12000) / 2000.0)
-    assert np.array_equal(raw[:, 0], signals["chain.daq.out"])
+    assert np.array_equal(raw[:, 0], signals["chain.emg_in.daq.out"])
     # a vector is one entity with a series per element (the law's [FPL, EDC] at 20 Hz)
     t, current = scalars(out, "/chain/law/current")
     assert current.shape == signals["chain.law.current"].shape == (120, 2)
@@ -54,7 +54,7 @@ def test_a_run_saved_to_rrd_holds_every_sample_and_the_layout(tmp_path):
 def test_the_reach_to_grasp_layout_follows_the_paper():
     layout = layout_for(facts_of_model(load_model(REACH)))
     titles = {p.title: p for p in layout.panels}
-    assert titles["EMG raw"].signals == ["emg.daq.out"]
+    assert titles["EMG raw"].signals == ["emg.emg_in.daq.out"]
     assert titles["EMG filtered"].signals == ["emg.comb.out"]
     assert titles["EMG envelope"].signals == ["emg.env.out"]
     alpha = titles["α and the intent threshold"]
