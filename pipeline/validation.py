@@ -21,7 +21,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError
+from .block import SPECIAL_ARGS, Block, BlockContext, In, Out, ParamError, ParamTypeError, RunContext
 from .errors import Diagnostics, Loc, UserError, did_you_mean, one_of
 from .changes import ParamChange
 from .graph import UNRESOLVED, FlatBlock, FlatGraph, load_graph, parse_value_text
@@ -115,6 +115,25 @@ def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
     model, errors = checked_model(flat, errors)
     errors.raise_if_any()
     return model
+
+
+def check_live(infos, frame: int) -> None:
+    """The live-only rules of I/O blocks (BlockInfos): a stimulator's envelope and port, a
+    frame short enough for its updates, … — what a live run checks before it opens anything,
+    and `rehabflow validate --live`. UserError listing every block that cannot run live."""
+    errors = Diagnostics()
+    for info in infos:
+        if not info.cls.io:
+            continue
+        saved, info.ctx.run = info.ctx.run, RunContext(live=True, frame=frame)
+        try:
+            info.inst.live_check(info.ctx)
+        except ParamError as exc:
+            errors.add(f"block '{info.name}' ({info.cls.type}) cannot run live: {exc.message}",
+                       info.flat.loc, block=info.name, allowed=exc.allowed)
+        finally:
+            info.ctx.run = saved
+    errors.raise_if_any()
 
 
 def checked_model(flat: FlatGraph, errors: Diagnostics | None = None) -> tuple[Model, Diagnostics]:

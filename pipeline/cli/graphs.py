@@ -17,19 +17,24 @@ from .options import graph_options
 @cli.command(help="Check graph files; print 'ok' or every error found.")
 @click.argument("graphs", nargs=-1, required=True, type=click.Path())
 @graph_options
-def validate(graphs, set_args, profile):
-    from ..validation import load_model
+@click.option("--live", is_flag=True, help="also the rules of a live run (a stimulator's port and envelope, "
+              "its frame), without opening any device")
+@click.option("--frame", type=click.IntRange(min=1), help="the frame the run will use (samples; default the file's)")
+def validate(graphs, set_args, profile, live, frame):
+    from ..validation import check_live, load_model
     failed = 0
     for graph in graphs:
         try:
-            model = load_model(graph, set_args=list(set_args), profile=profile)
+            model = load_model(graph, set_args=list(set_args), profile=profile, frame=frame)
+            if live:
+                check_live(model.blocks.values(), model.frame)
         except UserError as exc:
             click.echo(exc.render(), err=True)
             failed += 1
             continue
         nodes = ", ".join(f"{n} ({len(b)})" for n, b in model.nodes.items())
         click.echo(f"ok: {graph}: {len(model.blocks)} blocks, {len(model.connections)} wires, "
-                   f"{model.base_rate:g} Hz, frame {model.frame}; nodes: {nodes}")
+                   f"{model.base_rate:g} Hz, frame {model.frame}; nodes: {nodes}" + ("; live: ok" if live else ""))
     if failed:
         raise click.exceptions.Exit(1)
 

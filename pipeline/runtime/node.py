@@ -14,6 +14,7 @@ import numpy as np
 from ..block import ParamError, ParamTypeError, RunContext
 from ..compiler import Kernel, NodePlan
 from ..errors import Loc, UserError, did_you_mean, one_of
+from ..validation import check_live
 from .schedule import ticks
 
 
@@ -99,12 +100,7 @@ class Node:
 
     def live_check(self) -> None:
         """Before a live run opens anything: each I/O block's live-only rules (UserError)."""
-        for info in self.plan.io_blocks:
-            try:
-                info.inst.live_check(info.ctx)
-            except ParamError as exc:
-                raise UserError(f"block '{info.name}' ({info.cls.type}) cannot run live: {exc.message}",
-                                loc=info.flat.loc, block=info.name, allowed=exc.allowed) from None
+        check_live(self.plan.io_blocks, self.plan.max_frame)
 
     def io_status(self) -> dict:
         """The state of each I/O block ("block" -> its status() dict)."""

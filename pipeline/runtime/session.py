@@ -116,9 +116,10 @@ class Session:
             listener.begin(self)
         ending = Ending("failed", "the run did not start")
         try:
-            for node in self.nodes.values():
-                if pacer is not None:
+            if pacer is not None:             # every node's rules before any device opens
+                for node in self.nodes.values():
                     node.live_check()
+            for node in self.nodes.values():
                 node.open(run)
             if pacer is not None:
                 for node in self.nodes.values():
