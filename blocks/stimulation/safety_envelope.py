@@ -96,6 +96,11 @@ class ChannelLimits:
         limits._within(device, where)
         return limits
 
+    def summary(self) -> str:
+        """The limits in a line, for the operator's terminal."""
+        return (f"≤{self.max_current:g} mA, ≤{self.max_pulse_width:g} µs, {self.frequency[0]:g}–{self.frequency[1]:g} Hz, "
+                f"≤{self.max_charge:g} µC, ±{self.max_step:g} mA/update, ≤{self.max_on:g} s on")
+
     def _within(self, device: DeviceRanges, where: str) -> None:
         beyond = [(f"max_current {self.max_current:g} mA", self.max_current > device.current,
                    f"at most the device's {device.current:g} mA"),
@@ -194,6 +199,13 @@ class Envelope:
         self.on_since = {channel: 0.0 for channel in self.limits}
         if self.update_interval is None:
             self.update_interval = 1.0 / self.frequency
+
+    def summary(self) -> str:
+        """The envelope in a line: the limits (per channel where they differ) and the policy."""
+        lines = {channel: limits.summary() for channel, limits in self.limits.items()}
+        if len(set(lines.values())) == 1:
+            return f"{next(iter(lines.values()))}; {self.policy}"
+        return "; ".join(f"ch {channel}: {text}" for channel, text in lines.items()) + f"; {self.policy}"
 
     def apply(self, currents: dict, widths: dict, interval: float | None = None) -> tuple[dict, dict, list]:
         """One update: {channel: mA} and {channel: µs} asked → (currents, widths, hits) to send,

@@ -13,6 +13,8 @@ from ..runtime.pacing import WINDOW_SECONDS, TimingStats
 REDRAW_SECONDS = 0.5
 KEYS = "Space: emergency stop (stimulation off at once)   A: arm the stimulator   Ctrl-C: stop the run"
 EVENT_LINES = 3              # the newest events shown under the nodes
+RECORDED_ONLY = {"would_send"}   # one per update in --shadow: recorded and counted, not shown
+REPEAT_SECONDS = 1.0         # a limit hit on the same channel and limit is shown at most this often
 
 
 class LiveDisplay(Listener):
@@ -35,6 +37,7 @@ class LiveDisplay(Listener):
         self._drawn = 0
         self._next = 0.0
         self._keys = None
+        self._quiet_until: dict = {}
 
     def begin(self, run) -> None:
         """run: the Session (or the launcher) with its model and frame."""
@@ -49,10 +52,23 @@ class LiveDisplay(Listener):
         self._redraw()
 
     def event(self, event) -> None:
+        if event.get("kind") in RECORDED_ONLY or self._repeats(event):
+            return
         self.events.append(describe_event(event))
         if not self.on_terminal:          # what matters is said even where nothing is redrawn
             self.stream.write(f"{self.events[-1]}\n")
         self._redraw(force=True)
+
+    def _repeats(self, event) -> bool:
+        """A limit hit of the same channel and limit within REPEAT_SECONDS of the last one shown:
+        counted in the stimulator's line (and recorded), not shown again."""
+        if event.get("kind") != "limit":
+            return False
+        key, now = (event.get("block"), event.get("channel"), event.get("limit")), time.monotonic()
+        if now < self._quiet_until.get(key, 0.0):
+            return True
+        self._quiet_until[key] = now + REPEAT_SECONDS
+        return False
 
     def _on_key(self, key: str) -> None:
         if key == " ":
@@ -68,7 +84,8 @@ class LiveDisplay(Listener):
         if not self.on_terminal or (now < self._next and not force):
             return
         self._next = now + REDRAW_SECONDS
-        lines = [node_line(node, stats.summary(), self.devices.get(node, {})) for node, stats in self.stats.items()]
+        lines = [line for node, stats in self.stats.items()
+                 for line in node_lines(node, stats.summary(), self.devices.get(node, {}))]
         lines += [f"  {text}" for text in self.events[-EVENT_LINES:]]
         if self._keys is not None:
             lines.append(KEYS)
@@ -122,22 +139,65 @@ def describe_event(event: dict) -> str:
     """One line for an I/O block's event."""
     fields = {k: v for k, v in event.items() if k not in ("kind", "block", "node", "sample")}
     where = event.get("block", "?")
-    details = ", ".join(f"{k} {v}" for k, v in fields.items())
+    details = ", ".join(f"{k} {_value(v)}" for k, v in fields.items())
     return f"{event.get('kind', 'event')} ({where}, sample {event.get('sample', '?')})" + (f": {details}" if details else "")
 
 
-def node_line(node: str, summary: dict, devices: dict) -> str:
+def _value(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def node_lines(node: str, summary: dict, devices: dict) -> list[str]:
+    """The node's timing line, then its I/O blocks: a stimulator on lines of its own (its
+    state, every channel, the envelope, the limits hit), the others on the node's line."""
     tet, jitter = summary["tet_us"], summary["jitter_us"]
     line = (f"{node}: TET {tet['p50']:.0f}/{tet['p99']:.0f}/{tet['max']:.0f} µs (p50/p99/max, last "
             f"{WINDOW_SECONDS:g} s), start jitter p99 {jitter['p99']:.0f} µs, overruns {summary['overruns']}, "
             f"inputs missed {summary['misses']}")
-    if devices:
-        line += "; " + ", ".join(f"{name}: {describe_device(state)}" for name, state in devices.items())
-    return line
+    others = {name: state for name, state in devices.items() if "envelope" not in state}
+    if others:
+        line += "; " + ", ".join(f"{name}: {describe_device(state)}" for name, state in others.items())
+    lines = [line]
+    for name, state in devices.items():
+        if name not in others:
+            lines += stimulator_lines(name, state)
+    return lines
 
 
 def describe_device(state: dict) -> str:
     return " ".join(f"{key} {value}" for key, value in state.items()) or "ok"
+
+
+def stimulator_lines(name: str, state: dict) -> list[str]:
+    """A stimulator's state for the operator: what it is doing, per channel what it sends, the
+    envelope in force and how often each limit was hit."""
+    head = f"  {name}: {str(state.get('state', '?')).upper()}"
+    if state.get("port"):
+        head += f" on {state['port']}"
+    if "would_send" in state:
+        head += f", {state['would_send']} update(s) not sent (shadow)"
+    elif "updates" in state:
+        head += f", {state['updates']} update(s)"
+    if state.get("reason"):
+        head += f" — stopped: {state['reason']}"
+    lines = [head]
+    labels = state.get("labels") or []
+    channels = state.get("channels") or {}
+    if channels:
+        cells = []
+        for i, (channel, sent) in enumerate(channels.items()):
+            label = f"{labels[i]} " if i < len(labels) else ""
+            mode = ("single", "doublet", "triplet")[sent["mode"]] if sent.get("mode") in (0, 1, 2) else "?"
+            cells.append(f"{label}ch {channel}: {sent['current']:g} mA {sent['pulse_width']:g} µs {mode}")
+        lines.append("    " + " | ".join(cells))
+    if state.get("gate"):
+        gate = " ".join(f"{what} {'✓' if met else '✗'}" for what, met in state["gate"].items())
+        lines.append(f"    arming gate: {gate}" + ("" if state["gate"].get("consent", True) else " — A arms"))
+    lines.append(f"    envelope: {state['envelope']}")
+    limits = state.get("limits") or {}
+    hits = ", ".join(f"{what} ×{count}" for what, count in limits.items())
+    lines.append(f"    limit hits: {state.get('hits', 0)}" + (f" ({hits})" if hits else ""))
+    return lines
 
 
 def deadline_lines(timing: dict, frame_seconds: float) -> list[str]:

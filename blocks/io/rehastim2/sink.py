@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from .codec import (CHANNELS, FIRMWARE_MIN_INTER_PULSE_CODE, FIRMWARE_MIN_MAIN_C
                     FieldError, StopChannelListMode, inter_pulse_code_for_interval, main_code_for_frequency,
                     main_interval_ms)
 from .link import NoAnswer, Rehastim2Link
-from .stimulator import Command, Settings, State, Stimulator
+from .stimulator import Command, Settings, State, Stimulator, limit_counts
 
 MODES = ("single", "doublet", "triplet")          # pulses per group: 1, 2, 3 (codec SINGLE … TRIPLET)
 FROM_INPUT = "input"
@@ -200,7 +201,7 @@ class Rehastim2(IOBlock):
         super().open(ctx)
         self.stimulator = None
         self.sim_envelope = self.envelope(ctx) if self.p.envelope is not None else None
-        self.sim_hits = 0
+        self.sim_hits = Counter()         # (channel, limit) -> hits, when not live
         self.first_tick = None
         self.ratio = int(round(ctx.base_rate / ctx.rate)) if ctx.rate else 1
         self.fixed_width = None if self.p.pulse_width == FROM_INPUT else self.widths()
@@ -248,7 +249,7 @@ class Rehastim2(IOBlock):
         for command in commands:
             _, _, hits = self.sim_envelope.apply(dict(zip(channels, command.current)), dict(zip(channels, command.width)))
             for hit in hits:
-                self.sim_hits += 1
+                self.sim_hits[(hit.channel, hit.limit)] += 1
                 self.ctx.run.emit("limit", block=self.ctx.name, sample=command.sample, **hit.as_event())
 
     def safe(self):
@@ -264,8 +265,12 @@ class Rehastim2(IOBlock):
     def status(self):
         stimulator = getattr(self, "stimulator", None)
         if stimulator is None:
-            return {"state": "simulated" if hasattr(self, "sim_hits") else "closed",
-                    "hits": getattr(self, "sim_hits", 0)}
+            hits = getattr(self, "sim_hits", Counter())
+            out = {"state": "simulated" if hasattr(self, "sim_hits") else "closed",
+                   "hits": sum(hits.values()), "limits": limit_counts(hits)}
+            if getattr(self, "sim_envelope", None) is not None:
+                out["envelope"] = self.sim_envelope.summary()
+            return out
         out = stimulator.status()
         out["port"] = self.p.port
         if self.p.labels is not None:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import atexit
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -108,6 +109,7 @@ class Counts:
     would_send: int = 0                 # shadow: updates it would have sent
     keep_alives: int = 0
     hits: int = 0                       # envelope limits hit
+    hits_by: Counter = field(default_factory=Counter)  # (channel, limit) -> hits
     last_sent: dict = field(default_factory=dict)     # channel -> (mA, µs, mode) last sent (or would be)
 
 
@@ -285,6 +287,7 @@ class Stimulator:
         currents, widths, hits = envelope.apply(asked_current, asked_width, interval)
         for hit in hits:
             self.counts.hits += 1
+            self.counts.hits_by[(hit.channel, hit.limit)] += 1
             self._emit("limit", sample=command.sample, **hit.as_event())
         modes = dict(zip(settings.channels, command.mode))
         entries = {c: ChannelEntry(mode=int(modes[c]), width_us=int(widths[c]), current_ma=int(currents[c]))
@@ -387,7 +390,9 @@ class Stimulator:
     # ------------------------------------------------------------------ reporting
     def status(self) -> dict:
         out = {"state": str(self.state), "updates": self.counts.updates, "hits": self.counts.hits,
-               "superseded": self.facts.superseded}
+               "limits": limit_counts(self.counts.hits_by), "superseded": self.facts.superseded}
+        if self.settings.envelope is not None:
+            out["envelope"] = self.settings.envelope.summary()
         if self.state == State.SHADOW:
             out["would_send"] = self.counts.would_send
         if self.state == State.DISARMED:
@@ -397,3 +402,8 @@ class Stimulator:
         out["channels"] = {str(c): {"current": sent[0], "pulse_width": sent[1], "mode": sent[2]}
                            for c, sent in self.counts.last_sent.items()}
         return out
+
+
+def limit_counts(hits_by: Counter) -> dict:
+    """{"ch 2 max_step": 4, …}, the most hit first: what the operator's terminal aggregates."""
+    return {f"ch {channel} {limit}": count for (channel, limit), count in hits_by.most_common()}
