@@ -32,6 +32,20 @@ scan_grasp_current: 12
 scan_release_pads: [E4, F2, F4, G1, G2, G3]
 scan_release_current: 14
 
+# The Rehastim2 of a live session (graphs/emg_intent_live.yaml): the channel of each array and
+# the safety envelope its sink enforces whatever the law upstream asks (blocks/io/rehastim2).
+stimulation:
+  channels: [1, 2]        # Rehastim2 channels: 1 drives the FPL array (grasp), 2 the EDC array (release)
+  labels: [FPL, EDC]
+  envelope:
+    max_current: 15       # mA: the subject's tolerance (the law's max_current, the scan's)
+    max_pulse_width: 400  # µs: the law's 350 µs and a margin
+    frequency: [18, 22]   # Hz: around the paper's 20 Hz
+    max_charge: 6         # µC per phase: 15 mA × 400 µs
+    max_step: 5           # mA per update: a faster rise is ramped (100 mA/s at 20 Hz)
+    max_on: 20            # s of continuous stimulation on one array
+    on_violation: clamp   # or refuse: 0 mA for an update outside the envelope
+
 # The simulated hand that stands in for this subject in simulation (hand_model): its anatomy is
 # drawn from this seed around the paper's targets (grasp:, release: above), which makes them
 # good solutions of the scan.

@@ -63,16 +63,18 @@ class LiveRun:
 
 
 def start_live(graph, emulator, *, placement: str = "in-process", arming: str = "auto", shadow: bool = False,
-               set_args=(), duration: float | None = None, record=None) -> LiveRun:
-    """pipeline.run(graph, live=True) against `emulator`, in a thread."""
+               set_args=(), duration: float | None = None, record=None, listeners=(),
+               port_setting: str = "port") -> LiveRun:
+    """pipeline.run(graph, live=True) against `emulator`, in a thread (`port_setting`, the
+    graph's variable or BLOCK.PARAM for the port, set to the emulator's)."""
     context, events = RunContext(), Events()
     holder = LiveRun(context, events, None)
 
     def run():
         try:
             holder.report = pipeline.run(graph, live=True, arming=arming, shadow=shadow, placement=placement,
-                                         set_args=[f"port={emulator.port}", *set_args], duration=duration,
-                                         listeners=[events], run_context=context, record=record)
+                                         set_args=[f"{port_setting}={emulator.port}", *set_args], duration=duration,
+                                         listeners=[events, *listeners], run_context=context, record=record)
         except BaseException as exc:       # the test looks at it
             holder.error = exc
     holder.thread = threading.Thread(target=run, name="live-run", daemon=True)
