@@ -17,7 +17,8 @@ class AnalogOut(DaqBlock):
     hold the safe value (0 V, clipped to the range, if none is declared).
     safe: the voltage per channel that puts the actuator in its safe state (a valve's vent),
     written however the run ends — its last sample, a stop, an error, Ctrl-C — and at exit. A
-    live run refuses an analog_out without one.
+    live run refuses an analog_out without one. A `--shadow` run (every actuator disarmed) writes
+    only the safe value; what it would have written is its input, in the recording.
     backend simulated: the lab graph's inputs ao0 … receive the volts; nidaqmx: an NI card.
     """
 
@@ -88,6 +89,8 @@ class AnalogOut(DaqBlock):
         volts = np.where(bad, self.initial, volts)
         clipped = (volts < self.lo) | (volts > self.hi)
         self.clipped += int(clipped.any(axis=1).sum())
+        if self.ctx.run.shadow:                                   # disarmed: the actuator stays safe
+            volts = np.broadcast_to(self.initial, volts.shape)
         self.channel_set.write(np.clip(volts, self.lo, self.hi))
 
     def safe(self):
@@ -100,4 +103,7 @@ class AnalogOut(DaqBlock):
         return {**channel_set.status(), "volts": channel_set.last_volts()}
 
     def status(self):
-        return {**super().status(), "clipped": getattr(self, "clipped", 0), "invalid": getattr(self, "invalid", 0)}
+        out = {**super().status(), "clipped": getattr(self, "clipped", 0), "invalid": getattr(self, "invalid", 0)}
+        if getattr(self, "ctx", None) is not None and self.ctx.run.shadow:
+            out["shadow"] = "holding the safe value"
+        return out

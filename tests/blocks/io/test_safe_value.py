@@ -1,6 +1,6 @@
 """analog_out's safe value is on the outputs however a run ends: at its last sample, on an
 exception inside the run, on Ctrl-C (KeyboardInterrupt in the run loop) and at exit; a live
-run refuses an analog_out without one, before anything opens."""
+run refuses an analog_out without one, before anything opens; a --shadow run writes nothing else."""
 import numpy as np
 import pytest
 
@@ -10,6 +10,7 @@ from pipeline.errors import UserError
 from pipeline.runtime import Listener, Session
 from pipeline.validation import load_model
 from pipeline.runtime.lab import LabModel
+from pipeline.runtime.pacing import LiveOptions
 
 from .examples import LOOP
 
@@ -99,3 +100,17 @@ def test_a_live_run_refuses_an_analog_out_without_a_safe_value():
 def test_a_safe_value_outside_the_output_range_is_refused():
     with pytest.raises(UserError, match=r"the safe value 3 V is outside the output range \[-2, 2\] V"):
         load_model(valve_graph(safe=3.0))
+
+
+def test_a_shadow_run_holds_the_safe_value_and_the_lab_sees_nothing_else():
+    """The loop lab copies ao0 to ai1: read back, a live run's valve shows its command (1.5 V),
+    a --shadow run's only the safe value."""
+    def read_back(shadow: bool) -> np.ndarray:
+        graph = valve_graph()
+        graph["blocks"]["back"] = {"type": "analog_in", "channels": "ai1", "lab": LOOP}
+        session = Session(load_model(graph), taps=["back.out"])
+        result = session.run(200, live=LiveOptions(speed=1.0, overrun="count", shadow=shadow))
+        return result.signals["back.out"][20:]           # past the valve's latency
+    lsb = 20 / 65536
+    assert np.allclose(read_back(False), 1.5, atol=2 * lsb)
+    assert np.allclose(read_back(True), SAFE, atol=2 * lsb)
