@@ -3,6 +3,7 @@ condition, stimulation stops — StopChannelListMode on the wire, no pulse with 
 it — and no pulse outside the envelope was ever delivered. The time from the fault to the stop
 is measured here and printed by bench/stim_bench.py; tests assert what happened and in which
 order, never how fast."""
+import json
 import os
 import signal
 import subprocess
@@ -14,6 +15,18 @@ import pytest
 from pipeline.errors import UserError
 from pipeline.runtime import RunFailure
 from tests.stimulation.faults import STIM_LOOP, TWO_NODES, start_live, stop_figure, wait_stimulating
+
+
+def note_figure(figure) -> None:
+    """For bench/stim_bench.py, which prints the latencies: each figure added to the file
+    REHABFLOW_STOP_FIGURES names (nothing otherwise; the tests assert no time)."""
+    path = os.environ.get("REHABFLOW_STOP_FIGURES")
+    if path:
+        since_fault = lambda t: None if t is None else t - figure.fault_at      # noqa: E731
+        with open(path, "a", encoding="utf-8") as out:
+            out.write(json.dumps({"name": figure.name, "deadline": figure.deadline,
+                                  "to_stop": since_fault(figure.stop_at),
+                                  "to_stopped": since_fault(figure.stopped_at)}) + "\n")
 
 
 def scratch_loop(trouble: dict) -> dict:
@@ -28,6 +41,7 @@ def scratch_loop(trouble: dict) -> dict:
 
 
 def stopped_cleanly(figure) -> None:
+    note_figure(figure)
     assert figure.stop_at is not None, "no StopChannelListMode after the fault"
     assert figure.stopped_at is not None and figure.stopped_at <= figure.stop_at + 0.2, "the device did not stop"
     assert figure.after_stop == [], f"pulses with current after the stop: {figure.after_stop[:3]}"
