@@ -22,8 +22,8 @@ def emulate():
 @emulate.command(help="A Hasomed Rehastim2 (ScienceMode2) on a pseudo-terminal: prints its port "
                       "and runs until Ctrl-C. It sends Init every 0.5 s until a PC answers, keeps "
                       "its own 1.2 s watchdog and logs every pulse it would have delivered.")
-@click.option("--record", type=click.Path(), metavar="FILE.jsonl",
-              help="log every pulse, packet and state change to this JSON-lines file (new)")
+@click.option("--record", type=click.Path(), metavar="FILE.jsonl|FILE.mcap",
+              help="log every pulse, packet and state change to this file (new): JSON lines, or a recording (.mcap)")
 @click.option("--answer-delay", type=float, default=0.010, show_default=True, metavar="SECONDS",
               help="time to answer a command (the device: at most 0.1 s)")
 @click.option("--short-intervals", type=click.Choice(["clamp", "reject"]), default="clamp",

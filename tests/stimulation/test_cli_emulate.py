@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 from blocks.io.rehastim2.codec import ChannelEntry, InitChannelListMode, StartChannelListMode, StopChannelListMode
-from blocks.io.rehastim2.emulator import load_log
+from blocks.io.rehastim2.device_log import load_log
 from blocks.io.rehastim2.link import Rehastim2Link
 
 

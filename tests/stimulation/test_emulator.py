@@ -10,7 +10,8 @@ import serial
 
 from blocks.io.rehastim2.codec import (ChannelEntry, GetStimulationMode, InitChannelListMode,
                                        StartChannelListMode, StimulationError, StopChannelListMode)
-from blocks.io.rehastim2.emulator import LOG_FORMAT, load_log
+from blocks.io.rehastim2.device_log import load_log
+from blocks.io.rehastim2.emulator import LOG_FORMAT, Rehastim2Emulator
 from blocks.io.rehastim2.link import DeviceDisconnected, NoAnswer, PortLost, Rehastim2Link
 
 
@@ -255,16 +256,21 @@ def test_a_silent_device_still_stops_on_its_watchdog(rehastim2):
     link.close()
 
 
-def test_the_recording_holds_every_pulse_packet_and_event(rehastim2, tmp_path):
-    link = connected(rehastim2)
-    start(link, channels=(1, 2))
-    assert rehastim2.wait_until(lambda d: len(d.pulses) >= 4)
-    assert link.request(StopChannelListMode()).ok
-    link.close()
-    pulses, received, sent, events = (rehastim2.pulses(), rehastim2.received(), rehastim2.sent(),
-                                      rehastim2.events())
-    rehastim2.close()
-    log = load_log(tmp_path / "rehastim2.jsonl")
+@pytest.mark.parametrize("suffix", [".jsonl", ".mcap"])
+def test_the_recording_holds_every_pulse_packet_and_event(tmp_path, suffix):
+    path = tmp_path / f"rehastim2{suffix}"
+    rehastim2 = Rehastim2Emulator(record=path)
+    try:
+        link = connected(rehastim2)
+        start(link, channels=(1, 2))
+        assert rehastim2.wait_until(lambda d: len(d.pulses) >= 4)
+        assert link.request(StopChannelListMode()).ok
+        link.close()
+        pulses, received, sent, events = (rehastim2.pulses(), rehastim2.received(), rehastim2.sent(),
+                                          rehastim2.events())
+    finally:
+        rehastim2.close()
+    log = load_log(path)
     header = log[0]
     assert (header["kind"], header["format"], header["version"], header["port"]) == ("start", LOG_FORMAT, 1, rehastim2.port)
     assert header["options"]["watchdog_timeout"] == 1.2
@@ -275,5 +281,14 @@ def test_the_recording_holds_every_pulse_packet_and_event(rehastim2, tmp_path):
     assert [bytes.fromhex(r["bytes"]) for r in by_kind("sent")] == [r.wire for r in sent]
     assert [(r["t"], r["what"]) for r in by_kind("event")] == events
     assert by_kind("received")[1]["packet"] == "GetStimulationMode()"
-    for line in (tmp_path / "rehastim2.jsonl").read_text().splitlines():
-        json.loads(line)
+    if suffix == ".jsonl":
+        for line in path.read_text().splitlines():
+            json.loads(line)
+    else:                      # a recording any MCAP reader opens: a topic per kind, on the wall clock
+        from mcap.reader import make_reader
+        with open(path, "rb") as file:
+            summary = make_reader(file).get_summary()
+        topics = {channel.topic for channel in summary.channels.values()}
+        assert topics == {"/rehastim2/pulse", "/rehastim2/received", "/rehastim2/sent", "/rehastim2/event"}
+        assert summary.statistics.message_count == len(log) - 1
+        assert summary.statistics.message_start_time > 1.7e18          # ns since 1970: after 2023

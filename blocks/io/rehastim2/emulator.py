@@ -29,9 +29,9 @@ watchdog go on); `send_garbage`; `drop_byte` and `corrupt_checksum` (in the next
 read raises pyserial's SerialException).
 
 Logs, through the Python API (`pulses`, `received`, `sent`, `events`, `update_times`,
-`keepalive_gaps`, `stop_times`) and, with `record=PATH`, in a JSON-lines file: one JSON object
-a line, written as it happens and flushed at least every 50 ms, so a killed emulator loses at
-most that. Times `t` are seconds on the emulator's monotonic clock since it started (`now()`).
+`keepalive_gaps`, `stop_times`) and, with `record=PATH`, in a file (device_log.py): PATH.jsonl,
+one JSON object a line, written as it happens and flushed at least every 50 ms, so a killed
+emulator loses at most that; or PATH.mcap, the same records as a recording, a topic per kind. Times `t` are seconds on the emulator's monotonic clock since it started (`now()`).
 
     {"kind": "start", "format": "rehabflow.rehastim2-emulator", "version": 1,
      "wall_clock": "<ISO 8601>", "port": "/dev/pts/N", "options": {...}}
@@ -41,16 +41,14 @@ most that. Times `t` are seconds on the emulator's monotonic clock since it star
      "packet": "StartChannelListMode(...)" | null, "problem": "bad checksum: ..." | null}
     {"kind": "event", "t": ..., "what": "connected"}
 
-JSON lines rather than MCAP through pipeline.recording: the recording writer records the
-sampled signals of a graph (a model, frames at a rate) from the runtime's layer, which the block
-library may not import; this log is irregular events from a process that runs no graph, and a
-line-per-event text file is read back by `load_log` or any tool, even after a kill.
+Not through pipeline.recording: its writer records the sampled signals of a graph (a model,
+frames at a rate) from the runtime's layer, which the block library may not import; this log is
+irregular events from a process that runs no graph. `device_log.load_log` reads either file back.
 """
 from __future__ import annotations
 
 import errno
 import fcntl
-import json
 import math
 import os
 import select
@@ -65,6 +63,7 @@ from pathlib import Path
 from .codec import (ELECTRODE_ERROR, EMERGENCY_SWITCH, MODULE_ERROR, StartChannelListMode,
                     StopChannelListMode)
 from .device import DeviceOptions, Outgoing, PacketRecord, Pulse, Rehastim2Device
+from .device_log import open_log
 
 LOG_FORMAT = "rehabflow.rehastim2-emulator"
 LOG_VERSION = 1
@@ -99,10 +98,9 @@ class Rehastim2Emulator:
         self.device = Rehastim2Device(self.options, listener=self._on_record)
         self.device.silent = silent
         if record is not None:
-            self._log_file = open(record, "x", encoding="utf-8")
-            self._write_line({"kind": "start", "format": LOG_FORMAT, "version": LOG_VERSION,
-                              "wall_clock": datetime.now(timezone.utc).isoformat(), "port": self.port,
-                              "options": asdict(self.options)})
+            self._log_file = open_log(record, {"kind": "start", "format": LOG_FORMAT, "version": LOG_VERSION,
+                                               "wall_clock": datetime.now(timezone.utc).isoformat(),
+                                               "port": self.port, "options": asdict(self.options)})
         self._last_flush = 0.0
         self._thread = threading.Thread(target=self._run, name="rehastim2-emulator", daemon=True)
         self._thread.start()
@@ -217,12 +215,9 @@ class Rehastim2Emulator:
     # --- logs ---
     def _on_record(self, kind: str, record) -> None:
         if self._log_file is not None:
-            self._write_line(_log_line(kind, record))
+            self._log_file.write(_log_line(kind, record))
         if kind == "event" and self._on_event is not None:
             self._on_event(*record)
-
-    def _write_line(self, line: dict) -> None:
-        self._log_file.write(json.dumps(line, ensure_ascii=False) + "\n")
 
     def _read(self, what):
         with self._lock:
@@ -386,14 +381,3 @@ def _log_line(kind: str, record) -> dict:
         return {"kind": kind, "t": record[0], "what": record[1]}
     return {"kind": kind, "t": record.t, "bytes": record.wire.hex(" "), "number": record.number,
             "packet": None if record.packet is None else repr(record.packet), "problem": record.problem}
-
-
-def load_log(path: str | Path) -> list[dict]:
-    """The records of an emulator's JSON-lines log (a last line cut off by a kill is skipped)."""
-    records = []
-    for line in Path(path).read_text(encoding="utf-8").splitlines():
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
-    return records
