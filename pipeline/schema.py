@@ -10,6 +10,7 @@ import math
 
 from .block import Param
 from .graph import TOP_KEYS
+from .graph.live import CHOICES as LIVE_CHOICES
 from .graph.syntax import PLOT_KINDS
 from .registry import load_library
 
@@ -107,14 +108,14 @@ def graph_schema() -> dict:
             "inputs": {"type": "array", "items": name, "description": "a subsystem's input ports"},
             "outputs": {"type": "array", "items": name, "description": "a subsystem's output ports"},
             "live": {"type": "object", "additionalProperties": False,
-                     "description": "how a live run (--speed) treats an input that is late",
+                     "description": "how a live run paces its frames and treats an input that is late",
                      "properties": {
                          "deadline_ms": {"type": "number", "exclusiveMinimum": 0,
                                          "description": "how late an input may be [ms] (default: one frame)"},
-                         "missing": {"enum": ["hold", "zeros"],
-                                     "description": "hold its last sample, or feed zeros"},
                          "reconnect_s": {"type": "number", "minimum": 0,
-                                         "description": "how long a lost node may stay away [s]"}}},
+                                         "description": "how long a lost node may stay away [s]"},
+                         **{key: {"enum": list(choices), "description": meaning}
+                            for key, choices, meaning in LIVE_CHOICES}}},
             "views": {"type": "object", "propertyNames": name,
                       "description": "the panels a viewer shows (rehabflow run --view, rehabflow view)",
                       "additionalProperties": {

@@ -31,7 +31,8 @@ def read_live(errors: Diagnostics, doc: Document, data: dict) -> dict | None:
         return None
     if not isinstance(spec, dict):
         errors.add("'live' must be a mapping", doc.loc(("live",)),
-                   allowed="{deadline_ms: MS, missing: hold | zeros, reconnect_s: S}")
+                   allowed="{deadline_ms: MS, missing: hold | zeros, reconnect_s: S, overrun: count | warn | stop, "
+                           "priority: auto | realtime | normal}")
         return None
     check_keys(errors, doc, ("live",), spec, LIVE_KEYS, "live key")
     out = {}
