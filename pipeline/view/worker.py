@@ -1,9 +1,11 @@
-"""The viewer's own thread: batches handed over through a bounded queue, logged off the
+"""The viewer's own thread: batches handed over into a bounded mailbox, logged off the
 kernels' thread.
 
-The thread that runs the kernels only copies a batch and puts it in the queue (a few µs); the
-viewer's thread joins the batches waiting behind one (GATHER_SECONDS) into larger sends.
-When the viewer falls behind and the queue is full (`QUEUE_BATCHES`):
+The thread that runs the kernels only copies a batch and puts it in the mailbox (a few µs); the
+viewer's thread waits GATHER_SECONDS after a batch arrives and logs everything that came
+meanwhile in one piece per signal (a run over zenoh hands each signal's frame over on its own:
+16 signals at 100 frames/s are 1,600 batches a second). The mailbox holds at most
+`PENDING_ROWS` rows; when the viewer falls behind and it is full:
 
 - in a run paced by the wall clock (live, `--speed`), the batch is dropped for the viewer —
   never for the session, its results or its recording — and counted; the viewer gets a warning
@@ -14,32 +16,33 @@ When the viewer falls behind and the queue is full (`QUEUE_BATCHES`):
 """
 from __future__ import annotations
 
-import queue
 import threading
-import time
 
 import numpy as np
 
-#: batches waiting to be logged, at most (a batch is ~0.25 s of sample clock in-process)
-QUEUE_BATCHES = 64
+#: rows waiting to be logged, at most (all signals together): ~30 s of 16 signals at 2 kHz, 8 MB
+PENDING_ROWS = 1_000_000
 #: after a batch arrives, the thread waits this long (wall clock) and logs it together with the
-#: batches that came meanwhile: a send costs ~1 ms however few rows it has, so a simulation
-#: running far faster than real time is logged in large pieces, and the thread holds the GIL
-#: less often; a live view lags by this much more
-GATHER_SECONDS = 0.05
-_END = object()
+#: batches that came meanwhile: a send costs ~0.5 ms however few rows it has, so a run is logged
+#: in few, large pieces and the thread holds the GIL less often; a live view lags by this much more
+GATHER_SECONDS = 0.1
 
 
 class LoggingThread:
     """Logs batches with a FrameLogger on its own thread."""
 
-    def __init__(self, logger, drop_when_full: bool, size: int = QUEUE_BATCHES):
+    def __init__(self, logger, drop_when_full: bool, size: int = PENDING_ROWS):
+        """size: the rows the mailbox holds at most."""
         self.logger = logger
         self.drop_when_full = drop_when_full
-        self.queue: queue.Queue = queue.Queue(maxsize=size)
+        self.size = size
         self.dropped = 0                 # batches dropped because the viewer fell behind
         self._reported = 0
         self.failure: BaseException | None = None
+        self._pending: dict = {}         # "block.port" -> [(first, rows), …] in arrival order
+        self._pending_rows = 0
+        self._ended = False
+        self._changed = threading.Condition()
         self._thread = threading.Thread(target=self._loop, name="rehabflow-viewer", daemon=True)
 
     def start(self) -> None:
@@ -49,54 +52,68 @@ class LoggingThread:
         """Hand over a batch {"block.port": (first, rows)}; the rows must be copies."""
         if self.failure is not None:
             return          # reported at the end; viewing never stops a session
-        if not self.drop_when_full:
-            self.queue.put(frames)
-            return
-        try:
-            self.queue.put_nowait(frames)
-        except queue.Full:
-            self.dropped += 1
+        rows = sum(len(r) for _, r in frames.values())
+        with self._changed:
+            if not self._room_for(rows):
+                if self.drop_when_full:
+                    self.dropped += 1
+                    return
+                self._changed.wait_for(lambda: self._room_for(rows) or self.failure is not None)
+            for name, piece in frames.items():
+                self._pending.setdefault(name, []).append(piece)
+            self._pending_rows += rows
+            self._changed.notify_all()
+
+    def _room_for(self, rows: int) -> bool:
+        return self._pending_rows == 0 or self._pending_rows + rows <= self.size
 
     def finish(self) -> None:
-        """Log what is queued, then stop the thread."""
-        self.queue.put(_END)
+        """Log what is pending, then stop the thread."""
+        with self._changed:
+            self._ended = True
+            self._changed.notify_all()
         self._thread.join()
 
     def _loop(self) -> None:
         while True:
-            item = self.queue.get()
-            if item is _END:
-                return
-            time.sleep(GATHER_SECONDS)        # let the batches behind it come: fewer, larger calls
-            item, ended = self._with_waiting(item)
-            if self.failure is None:
+            with self._changed:
+                self._changed.wait_for(lambda: self._pending or self._ended)
+                # let the batches behind it come (fewer, larger calls), but not past half full:
+                # a simulation that waits for room would wait for nothing
+                self._changed.wait_for(lambda: self._ended or self._pending_rows >= self.size // 2,
+                                       timeout=GATHER_SECONDS)
+                pending, self._pending, self._pending_rows = self._pending, {}, 0
+                ended = self._ended
+                self._changed.notify_all()        # room again for a simulation that waits
+            if self.failure is None and pending:
                 try:
-                    self._note_drops(item)
-                    self.logger.frames(item)
+                    self._log(pending)
                 except BaseException as exc:      # e.g. the viewer went away: keep the session going
                     self.failure = exc
+                    with self._changed:
+                        self._changed.notify_all()
             if ended:
-                return
+                with self._changed:
+                    if not self._pending:
+                        return
 
-    def _with_waiting(self, item: dict) -> tuple[dict, bool]:
-        """The batch, joined with those already waiting behind it (each signal's rows in one
-        piece where they follow on): a viewer that fell behind catches up in fewer, larger
-        calls. (batch, whether the end came too)."""
-        parts = {name: [(first, rows)] for name, (first, rows) in item.items()}
-        for _ in range(self.queue.maxsize):
-            try:
-                more = self.queue.get_nowait()
-            except queue.Empty:
-                break
-            if more is _END:
-                return _joined(parts), True
-            for name, (first, rows) in more.items():
-                pieces = parts.setdefault(name, [])
-                if pieces and pieces[-1][0] + sum(len(r) for _, r in pieces) != first:
-                    self.logger.frames(_joined({name: pieces}))      # a gap: send what came before
-                    pieces.clear()
-                pieces.append((first, rows))
-        return _joined(parts), False
+    def _log(self, pending: dict) -> None:
+        """Each signal's pieces in one send where they follow on (a dropped batch leaves a gap:
+        what came before it is sent first)."""
+        joined = {}
+        for name, pieces in pending.items():
+            runs, follows = [[]], pieces[0][0]        # follows: the first row after the run so far
+            for first, rows in pieces:
+                if first != follows:
+                    runs.append([])
+                runs[-1].append((first, rows))
+                follows = first + len(rows)
+            for run in runs[:-1]:
+                self.logger.frames(_joined({name: run}))
+            joined[name] = runs[-1]
+        frames = _joined(joined)
+        self._note_drops(frames)
+        self.logger.frames(frames)
 
     def _note_drops(self, frames: dict) -> None:
         dropped = self.dropped
