@@ -3,11 +3,12 @@
 Run:  python bench/live_bench.py                     (10 min of each graph: about 45 minutes)
       python bench/live_bench.py --minutes 1         (a quick look)
       python bench/live_bench.py --priority realtime (SCHED_FIFO, where the system allows it)
+      python bench/live_bench.py --graph emg_intent  (one graph only)
 
 For each graph — graphs/emg_intent.yaml (2 kHz, 10 ms frames) and bench/engine_20_blocks.yaml
 (20 kHz, 1 ms frames) — the run alternates, in slices of a minute, a live run of the graph in
 this process (pipeline.runtime.Session with LiveOptions(speed=1): frames released when their
-last sample is due, sleeping then spinning the last 200 µs) and the bare pacing loop (a Python
+last sample is due, sleeping then spinning the last 60 µs under SCHED_FIFO) and the bare pacing loop (a Python
 loop that only sleeps to the same deadlines, nothing else), so that both meet the same load of
 this shared 2-core machine. It prints, per graph, side by side:
 
@@ -86,11 +87,15 @@ def main() -> int:
     parser.add_argument("--slice", type=float, default=60.0, help="seconds per alternating slice")
     parser.add_argument("--priority", choices=PRIORITIES, default="auto",
                         help="of the live run's pacing thread, and of the bare loop beside it")
+    parser.add_argument("--graph", choices=[path.stem for _, path in GRAPHS], action="append",
+                        help="only this graph (may be given twice; default both)")
     args = parser.parse_args()
     PRIORITY[0] = args.priority
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; priority {args.priority}; "
           f"{args.minutes:g} min of each graph, live and bare alternating in {args.slice:g} s slices")
     for title, path in GRAPHS:
+        if args.graph and path.stem not in args.graph:
+            continue
         model = load_model(path)
         Session(model, taps=[]).run(model.frame)          # compile (or load) the kernel first
         period = model.frame / model.base_rate
