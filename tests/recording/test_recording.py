@@ -205,9 +205,10 @@ def test_sigkill_mid_session_loses_under_a_second_and_repair_restores_an_index(g
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(graph_dir / "rec_demo.yaml"),
                              "--duration", "60", "--speed", "1", "--record", str(out)], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
+    deadline = time.time() + 180     # a start-up on a busy machine (kernels from a cold cache)
     while (not out.exists() or out.stat().st_size < 20_000) and time.time() < deadline:
         time.sleep(0.1)      # wait until it is recording for real
+    assert out.exists() and out.stat().st_size >= 20_000, "the run never started recording"
     time.sleep(2.5)
     os.kill(proc.pid, signal.SIGKILL)
     killed_at = time.time()

@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 import serial
 
-import pipeline
 from blocks.io.rehastim2.codec import (GetStimulationMode, InitAck, InitChannelListMode, StartChannelListMode,
                                        Watchdog)
 from pipeline.cli.live_display import LiveDisplay
