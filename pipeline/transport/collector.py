@@ -11,6 +11,7 @@ sample.
 from __future__ import annotations
 
 import json
+from collections import Counter
 import time
 
 import numpy as np
@@ -48,6 +49,7 @@ class Collector(Participant):
         self.frames = {sig: [] for sig in self.taps}           # seq order
         self.inputs: list[InputPort] = []
         self.gaps = 0
+        self._reached: Counter = Counter()     # window -> inputs that reached it (received, or lost in a gap)
         self._held_back = {sig: [] for sig in self.taps}       # (input, frame, bytes) awaiting a stop decision
         self._changes = sorted(plan.changes, key=lambda change: change.sample)
         self._frames_deadline: float | None = None
@@ -114,17 +116,25 @@ class Collector(Participant):
             if not self.plan.live.live and self.control.stop_now is None:
                 self.control.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
                                                           f"{inp.last_seq + 1}…{frame.seq - 1})")
-        inp.last_seq = frame.seq
+        previous, inp.last_seq = inp.last_seq, frame.seq
         self.frames[inp.port.signal].append(frame)
         k0, n = self.plan.windows[frame.seq] if frame.seq < len(self.plan.windows) else (0, 0)
         for listener in self.listeners:
             listener.frame(k0, n, {inp.port.signal: (frame.first, frame.data)})
         if self.recorder is not None:
             self._record(inp, frame, payload)
-        self._advance()
+        self._advance(previous, frame.seq)
 
-    def _advance(self) -> None:
-        done = min((inp.last_seq + 1 for inp in self.inputs), default=len(self.plan.windows))
+    def _advance(self, previous: int, seq: int) -> None:
+        """An input went from window `previous` to `seq` (the windows between lost in a gap):
+        the windows every input has reached are complete. Counted per window, so that a frame
+        costs the same however many signals are collected."""
+        for window in range(previous + 1, seq + 1):
+            self._reached[window] += 1
+        done = self.control.completed
+        while self._reached.get(done, 0) == len(self.inputs):
+            del self._reached[done]
+            done += 1
         if done > self.control.completed:
             self.control.completed = done
             self.control.flush_progress(at_least=max(1, self.plan.credit // 4))
