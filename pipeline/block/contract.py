@@ -262,6 +262,14 @@ class Block:
         """Initial state arrays."""
         return {}
 
+    def check_change(self, param: str, old, new, armed: bool) -> None:
+        """Whether a change of `param` from `old` to `new` (both coerced, and `new` already past
+        the load-time checks) may take effect while the block runs (`rehabflow set`); raise
+        ParamError(param, reason, allowed) to refuse it given the block's live state. `armed`:
+        the run's actuators may be driving the world now (a live run allowed to arm, not a
+        shadow run), so a stimulation limit may only be narrowed. Called on the instance in
+        force (an I/O block's is the open one). Default: any value the load-time checks accept."""
+
     def lookahead(self) -> int:
         """How many of its own future output samples the block knows from its state alone
         (a delay of N samples knows N). A block with a lookahead defines `ahead(...)`, which
@@ -357,6 +365,13 @@ class IOBlock(Block):
 
     def consume(self, k0: int, n: int, frames: dict) -> None:
         pass
+
+    def apply_change(self, param: str, params: SimpleNamespace) -> None:
+        """A parameter change takes effect now, between frames (`--change`, `rehabflow set`):
+        `params` are the block's parameters with the new value of `param`, checked. The open
+        instance is kept (its device stays open). Default: they replace `self.p`; a block that
+        derives something from a parameter at open() and lets it change overrides this."""
+        self.p = params
 
     def safe(self) -> None:
         """Put the block's outputs in their safe state now (valves vented, stimulation off).

@@ -51,9 +51,14 @@ def render_documentation(cls: type[Block]) -> str:
         default = "required" if p.required else _show_default(p.default)
         lines.append(f"  {p.name:<14} {p.kind:<10} default: {default}")
         lines.append(f"  {'':<14} allowed: {p.allowed()}")
+        if p.tunable:
+            lines.append(f"  {'':<14} tunable: may change while a session runs (rehabflow set)")
         if p.doc:
             lines += [f"  {'':<14} {line}" for line in textwrap.wrap(p.doc, 72)]
     lines += ["", f"Sample time:  {cls.sample_time}"]
+    tunable = [p.name for p in cls.params if p.tunable]
+    lines.append("Tunable:      " + (f"{', '.join(tunable)} (while a session runs: rehabflow set "
+                                     "BLOCK.PARAM=VALUE)" if tunable else "none"))
     state_doc = inspect.getdoc(cls.state) if cls.state is not Block.state else None
     lines.append(f"States:       {state_doc.strip() if state_doc else 'none'}")
     if cls.io:

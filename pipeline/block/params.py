@@ -63,7 +63,10 @@ class Interval:
 
 @dataclass(frozen=True)
 class Param:
-    """A block parameter: kind, default (REQUIRED if none), unit, allowed range or choices."""
+    """A block parameter: kind, default (REQUIRED if none), unit, allowed range or choices, and
+    whether it is tunable: changeable while a session runs (`rehabflow set`). Only a value the
+    block reads from its data at every sample may be tunable, never one that sizes its memory
+    or changes its structure (ports, widths, rate)."""
 
     name: str
     kind: str
@@ -72,6 +75,7 @@ class Param:
     range: str | None = None
     choices: tuple = ()
     doc: str = ""
+    tunable: bool = False
 
     def __post_init__(self):
         if self.kind not in KINDS:
