@@ -39,9 +39,9 @@ class IlcNewton(Block):
     domain = "control"
     params = (
         TRIAL_LENGTH,
-        Param("step", "float", default=1.0, range="(0, 2)", doc="γ: 1 = the full Newton step"),
-        Param("lower", "float", default=0.0, unit="µs", doc="input limit below"),
-        Param("upper", "float", default=350.0, unit="µs", doc="input limit above"),
+        Param("step", "float", tunable=True, default=1.0, range="(0, 2)", doc="γ: 1 = the full Newton step"),
+        Param("lower", "float", tunable=True, default=0.0, unit="µs", doc="input limit below"),
+        Param("upper", "float", tunable=True, default=350.0, unit="µs", doc="input limit above"),
         Param("beta", "vector", default=TABLE2_BETA, doc="recruitment β1 … β5 (eq. 12)"),
         Param("knot", "float", default=TABLE2_KNOT, unit="µs"),
         Param("threshold", "float", default=50.0, unit="µs", range="[0, inf)"),

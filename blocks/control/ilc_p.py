@@ -27,15 +27,15 @@ class IlcP(Block):
     cache_data = True       # the design (scipy) and the lifted model are cached with the graph
     domain = "control"
     params = (
-        Param("gain", "float", doc="learning gain L (input units per unit of error)"),
+        Param("gain", "float", tunable=True, doc="learning gain L (input units per unit of error)"),
         Param("shift", "int", default=1, unit="samples", range="[0, inf)",
               doc="δ: the error sample the input at t learns from is e(t + δ)"),
         TRIAL_LENGTH,
-        Param("q_cutoff", "float", default=0.0, unit="Hz", range="[0, inf)",
+        Param("q_cutoff", "float", tunable=True, default=0.0, unit="Hz", range="[0, inf)",
               doc="Q-filter cutoff (0: no Q-filter)"),
         Param("q_order", "int", default=2, range="[1, 8]", doc="Q-filter Butterworth order"),
-        Param("lower", "float", default=-math.inf, doc="input limit below"),
-        Param("upper", "float", default=math.inf, doc="input limit above"),
+        Param("lower", "float", tunable=True, default=-math.inf, doc="input limit below"),
+        Param("upper", "float", tunable=True, default=math.inf, doc="input limit above"),
         *MODEL_PARAMS,
         Param("model_lag", "float", default=0.0, unit="s", range="[0, inf)",
               doc="first-order lag of the actuator before the joint (e.g. the valve's τ_v; 0: none)"),

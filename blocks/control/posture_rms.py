@@ -45,7 +45,7 @@ class PostureRms(Block):
               doc="the desired posture: the grasp or release preset, or `desired`"),
         Param("desired", "vector", default=(0.0, 0.0), unit="°",
               doc="custom posture: [MCP, PIP] for every finger, or the 8 angles in the order of `in`"),
-        Param("tolerance", "float", default=3.0, unit="°", range="(0, inf)",
+        Param("tolerance", "float", tunable=True, default=3.0, unit="°", range="(0, inf)",
               doc="`within` when the RMS is at most this (paper: ±3°)"),
     )
     inputs = (In("in", width=8, doc="finger angles: " + ", ".join(JOINTS), unit="°"),)

@@ -25,9 +25,10 @@ class TrialMetrics(Block):
         TRIAL_LENGTH,
         Param("inputs", "int", default=2, range="[1, 32]", doc="number of joints (inputs in1 … inJ)"),
         Param("unit", "choice", default="rad", choices=("rad", "deg"), doc="unit of the error inputs"),
-        Param("threshold", "float", default=2.0, unit="°", range="(0, inf)",
+        Param("threshold", "float", tunable=True, default=2.0, unit="°", range="(0, inf)",
               doc="stop when every joint's RMS error is below it (paper: 2°)"),
-        Param("max_trials", "int", default=0, range="[0, inf)", doc="stop after this many trials (0: no limit)"),
+        Param("max_trials", "int", tunable=True, default=0, range="[0, inf)",
+              doc="stop after this many trials (0: no limit)"),
     )
     sample_time = "inherited from the errors"
 

@@ -19,7 +19,7 @@ class BlankingWindow(Block):
     type = "blanking_window"
     domain = "emg"
     params = PERIOD_PARAMS + (
-        Param("window", "float", default=0.02, unit="s", range="(0, inf)",
+        Param("window", "float", tunable=True, default=0.02, unit="s", range="(0, inf)",
               doc="length W of the blanked window after each pulse"),
         Param("offset", "int", default=0, unit="samples", range="[0, inf)",
               doc="sample index of the first pulse (pulses at offset + m·N_s)"),

@@ -34,7 +34,7 @@ class EmgEnvelope(Block):
     domain = "emg"
     params = (Param("method", "choice", default="lowpass", choices=("lowpass", "rms"),
                     doc="rectify + low-pass, or moving RMS"),
-              Param("cutoff", "float", default=4.0, unit="Hz", range="(0, inf)",
+              Param("cutoff", "float", tunable=True, default=4.0, unit="Hz", range="(0, inf)",
                     doc="lowpass: the −3 dB cutoff f_c"),
               Param("order", "int", default=2, range="[1, 20]", doc="lowpass: the Butterworth order N"),
               Param("window", "float", default=0.1, unit="s", range="(0, inf)", doc="rms: the window length"))

@@ -14,8 +14,9 @@ class EmgNormalize(Block):
 
     type = "emg_normalize"
     domain = "emg"
-    params = (Param("rest", "vector", unit="V", doc="EMG_0: the envelope at rest (one per element, or one for all)"),
-              Param("max", "vector", unit="V", doc="EMG_Max: the envelope in maximum contraction"))
+    params = (Param("rest", "vector", tunable=True, unit="V",
+                    doc="EMG_0: the envelope at rest (one per element, or one for all)"),
+              Param("max", "vector", tunable=True, unit="V", doc="EMG_Max: the envelope in maximum contraction"))
     inputs = (In("in", doc="EMG envelope EMG_f", unit="V"),)
     outputs = (Out("out", doc="α, intent coefficient in [0, 1]"),)
     sample_time = "inherited"

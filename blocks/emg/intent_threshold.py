@@ -34,16 +34,16 @@ class IntentThreshold(Block):
 
     type = "intent_threshold"
     domain = "emg"
-    params = (Param("level", "float", default=0.3, range="[0, 1]", doc="threshold on α (paper: 0.3)"),
-              Param("hysteresis", "float", default=0.05, range="[0, 1]",
+    params = (Param("level", "float", tunable=True, default=0.3, range="[0, 1]", doc="threshold on α (paper: 0.3)"),
+              Param("hysteresis", "float", tunable=True, default=0.05, range="[0, 1]",
                     doc="h: width of the band around level where the state is kept"),
-              Param("dwell", "float", default=0.2, unit="s", range="[0, inf)",
+              Param("dwell", "float", tunable=True, default=0.2, unit="s", range="[0, inf)",
                     doc="minimum time in a state (the first one too) before the next transition"),
-              Param("noise", "float", default=0.0, range="[0, 1)",
+              Param("noise", "float", tunable=True, default=0.0, range="[0, 1)",
                     doc="ν: α's noise in maximum contraction, the sd of α at α = 1 (a fraction of "
                         "α's range; the profile's emg_noise, from rehabflow calibrate --noise); 0: "
                         "no noise band"),
-              Param("noise_band", "float", default=3.5, range="[0, inf)",
+              Param("noise_band", "float", tunable=True, default=3.5, range="[0, inf)",
                     doc="z: the release edge sits z·ν·level below level (in sd's of α's noise there)"))
     inputs = (In("in", width=1, doc="α, intent coefficient"),)
     outputs = (Out("state", width=1, dtype="bool", doc="true = grasp, false = release"),

@@ -47,7 +47,7 @@ class ButterLowpass(_Butterworth):
     """
 
     type = "butter_lowpass"
-    params = (Param("cutoff", "float", unit="Hz", range="(0, inf)", doc="−3 dB cutoff frequency f_c"),
+    params = (Param("cutoff", "float", tunable=True, unit="Hz", range="(0, inf)", doc="−3 dB cutoff frequency f_c"),
               _ORDER)
 
     def check(self, ctx):
@@ -64,7 +64,7 @@ class ButterHighpass(_Butterworth):
     """
 
     type = "butter_highpass"
-    params = (Param("cutoff", "float", unit="Hz", range="(0, inf)", doc="−3 dB cutoff frequency f_c"),
+    params = (Param("cutoff", "float", tunable=True, unit="Hz", range="(0, inf)", doc="−3 dB cutoff frequency f_c"),
               _ORDER)
 
     def check(self, ctx):
@@ -82,8 +82,8 @@ class ButterBandpass(_Butterworth):
     """
 
     type = "butter_bandpass"
-    params = (Param("low", "float", unit="Hz", range="(0, inf)", doc="lower −3 dB edge"),
-              Param("high", "float", unit="Hz", range="(0, inf)", doc="upper −3 dB edge"),
+    params = (Param("low", "float", tunable=True, unit="Hz", range="(0, inf)", doc="lower −3 dB edge"),
+              Param("high", "float", tunable=True, unit="Hz", range="(0, inf)", doc="upper −3 dB edge"),
               _ORDER)
 
     def check(self, ctx):

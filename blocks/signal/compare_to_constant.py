@@ -13,7 +13,7 @@ class CompareToConstant(Block):
     type = "compare_to_constant"
     domain = "signal"
     params = (Param("operator", "choice", default="<=", choices=OPERATORS),
-              Param("constant", "float", default=3.0, doc="the value compared with"))
+              Param("constant", "float", tunable=True, default=3.0, doc="the value compared with"))
     inputs = (In("in", dtype="any"),)
     outputs = (Out("out", dtype="bool"),)
 

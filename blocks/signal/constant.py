@@ -10,7 +10,7 @@ class Constant(Block):
 
     type = "constant"
     domain = "signal"
-    params = (Param("value", "vector", default=1.0, doc="the value; a list gives a vector signal"),)
+    params = (Param("value", "vector", tunable=True, default=1.0, doc="the value; a list gives a vector signal"),)
     outputs = (Out("out", width="value"),)
     sample_time = "constant (rate-free): compatible with every rate"
     rate_free = True

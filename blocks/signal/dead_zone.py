@@ -11,8 +11,8 @@ class DeadZone(Block):
 
     type = "dead_zone"
     domain = "signal"
-    params = (Param("start", "float", default=-0.5, doc="lower edge of the dead zone"),
-              Param("end", "float", default=0.5, doc="upper edge of the dead zone"))
+    params = (Param("start", "float", tunable=True, default=-0.5, doc="lower edge of the dead zone"),
+              Param("end", "float", tunable=True, default=0.5, doc="upper edge of the dead zone"))
     inputs = (In("in"),)
     outputs = (Out("out"),)
 

@@ -29,7 +29,7 @@ class DiscreteIntegrator(Block):
 
     type = "discrete_integrator"
     domain = "signal"
-    params = (Param("gain", "float", default=1.0, doc="K, the gain applied to the input"),
+    params = (Param("gain", "float", tunable=True, default=1.0, doc="K, the gain applied to the input"),
               Param("initial", "vector", default=0.0, doc="y(0): a scalar, or one per element"),
               Param("method", "choice", default="forward_euler", choices=METHODS,
                     doc="integration method"),

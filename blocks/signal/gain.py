@@ -11,7 +11,7 @@ class Gain(Block):
 
     type = "gain"
     domain = "signal"
-    params = (Param("gain", "vector", default=1.0, doc="K: a scalar, or one entry per element"),)
+    params = (Param("gain", "vector", tunable=True, default=1.0, doc="K: a scalar, or one entry per element"),)
     inputs = (In("in"),)
     outputs = (Out("out"),)
 

@@ -20,11 +20,12 @@ class Relay(Block):
 
     type = "relay"
     domain = "signal"
-    params = (Param("on_point", "float", default=EPS, doc="input at or above which the relay switches on "
-                    "(Simulink's default: eps)"),
-              Param("off_point", "float", default=EPS, doc="input at or below which the relay switches off"),
-              Param("on_value", "float", default=1.0, doc="output while on"),
-              Param("off_value", "float", default=0.0, doc="output while off"))
+    params = (Param("on_point", "float", tunable=True, default=EPS,
+                    doc="input at or above which the relay switches on (Simulink's default: eps)"),
+              Param("off_point", "float", tunable=True, default=EPS,
+                    doc="input at or below which the relay switches off"),
+              Param("on_value", "float", tunable=True, default=1.0, doc="output while on"),
+              Param("off_value", "float", tunable=True, default=0.0, doc="output while off"))
     inputs = (In("in"),)
     outputs = (Out("out"),)
 

@@ -29,8 +29,8 @@ class Saturation(Block):
 
     type = "saturation"
     domain = "signal"
-    params = (Param("upper", "vector", default=0.5, doc="upper limit: a scalar, or one per element"),
-              Param("lower", "vector", default=-0.5, doc="lower limit: a scalar, or one per element"))
+    params = (Param("upper", "vector", tunable=True, default=0.5, doc="upper limit: a scalar, or one per element"),
+              Param("lower", "vector", tunable=True, default=-0.5, doc="lower limit: a scalar, or one per element"))
     inputs = (In("in"),)
     outputs = (Out("out"),)
 

@@ -13,10 +13,10 @@ class SineWave(Block):
 
     type = "sine_wave"
     domain = "signal"
-    params = (Param("amplitude", "float", default=1.0),
+    params = (Param("amplitude", "float", tunable=True, default=1.0),
               Param("frequency", "float", default=1.0, unit="Hz", range="[0, inf)"),
               Param("phase", "float", default=0.0, unit="rad"),
-              Param("bias", "float", default=0.0))
+              Param("bias", "float", tunable=True, default=0.0))
     outputs = (Out("out", width=1),)
     sample_time = "the base rate, or rate:"
 

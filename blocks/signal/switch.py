@@ -18,7 +18,7 @@ class Switch(Block):
     domain = "signal"
     params = (Param("criteria", "choice", default=">=", choices=CRITERIA,
                     doc="criteria for passing the first input"),
-              Param("threshold", "float", default=0.0, doc="compared with the control input"))
+              Param("threshold", "float", tunable=True, default=0.0, doc="compared with the control input"))
     inputs = (In("in1", dtype="any", doc="data passed when the criteria hold"),
               In("in2", dtype="any", doc="control"),
               In("in3", dtype="any", doc="data passed otherwise"))

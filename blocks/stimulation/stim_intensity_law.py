@@ -17,19 +17,22 @@ class StimIntensityLaw(Block):
     (rate: in the graph) must be the stimulation frequency (20 Hz), and it samples α, produced
     at the EMG rate, at its own ticks. Pulse width (350 µs) and frequency are constant outputs per
     channel, for the stimulator. A NaN (or infinite) α never produces a command: both channels
-    get 0 mA, the tick is flagged `invalid` and counted in `nan_count`.
+    get 0 mA, the tick is flagged `invalid` and counted in `nan_count`. Tuned while the
+    stimulator may be armed (`rehabflow set`), max_current and pulse_width may only go down.
     """
 
     type = "stim_intensity_law"
     domain = "stimulation"
-    params = (Param("k1", "float", unit="mA", range="[0, inf)", doc="grasp gain (paper: 14, 13, 17 for subjects 1–3)"),
-              Param("k2", "float", unit="mA", range="[0, inf)", doc="release gain (paper: 43, 43, 47)"),
-              Param("level", "float", default=0.3, range="[0, 1]", doc="α threshold between release and grasp"),
-              Param("min_current", "vector", default=2.0, unit="mA", range="[0, inf)",
+    params = (Param("k1", "float", tunable=True, unit="mA", range="[0, inf)",
+                    doc="grasp gain (paper: 14, 13, 17 for subjects 1–3)"),
+              Param("k2", "float", tunable=True, unit="mA", range="[0, inf)", doc="release gain (paper: 43, 43, 47)"),
+              Param("level", "float", tunable=True, default=0.3, range="[0, 1]",
+                    doc="α threshold between release and grasp"),
+              Param("min_current", "vector", tunable=True, default=2.0, unit="mA", range="[0, inf)",
                     doc="minimum effective amplitude per channel [FPL, EDC] (below it: 0)"),
-              Param("max_current", "vector", default=15.0, unit="mA", range="(0, inf)",
+              Param("max_current", "vector", tunable=True, default=15.0, unit="mA", range="(0, inf)",
                     doc="maximum amplitude per channel [FPL, EDC] (above it: clipped)"),
-              Param("pulse_width", "vector", default=350.0, unit="µs", range="(0, inf)",
+              Param("pulse_width", "vector", tunable=True, default=350.0, unit="µs", range="(0, inf)",
                     doc="pulse width per channel (constant, paper: 350 µs)"),
               Param("frequency", "float", default=20.0, unit="Hz", range="(0, inf)",
                     doc="stimulation frequency; the block's rate must equal it"))
@@ -58,6 +61,17 @@ class StimIntensityLaw(Block):
             raise ParamError("frequency", f"the law runs once per pulse, but this block runs at "
                              f"{ctx.fs:g} Hz while stimulating at {self.p.frequency:g} Hz",
                              f"rate: {self.p.frequency:g} on this block (or frequency: {ctx.fs:g})")
+
+    def check_change(self, param, old, new, armed):
+        """While the stimulator may be armed, a current or width limit may only go down."""
+        if not armed or param not in ("max_current", "pulse_width"):
+            return
+        before, after = (np.broadcast_to(np.asarray(value, np.float64), (2,)) for value in (old, new))
+        for c, (was, now) in enumerate(zip(before, after)):
+            if now > was:
+                unit = "mA" if param == "max_current" else "µs"
+                raise ParamError(param, f"{CHANNELS[c]}: {param} would rise from {was:g} to {now:g} {unit} "
+                                 "while the stimulator may be armed", f"at most {was:g} {unit} while armed")
 
     def data(self, ctx):
         return {"k1": self.p.k1, "k2": self.p.k2, "level": self.p.level,
