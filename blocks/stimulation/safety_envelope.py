@@ -19,6 +19,9 @@ whatever the policy. Every hit is reported: the sink records it and shows it.
 
 Each envelope is checked against the device's own ranges (`DeviceRanges`: the Rehastim2's
 0–130 mA, 0–500 µs, 1–50 Hz): an envelope beyond them (200 mA, say) is a declaration error.
+
+While a stimulator is armed, its envelope may change (`rehabflow set`) only to a narrower one:
+`narrows(old, new)` gives the reason a new envelope is not (or None).
 """
 from __future__ import annotations
 
@@ -221,3 +224,31 @@ class Envelope:
             self.on_since[channel] = 0.0
             return hit("max_on", current, 0.0)
         return current
+
+
+# ------------------------------------------------------------------ changing it while armed
+#: the limits that narrow by going down, with their units (the frequency band narrows by
+#: staying inside the old one)
+UPPER_LIMITS = {"max_current": "mA", "max_pulse_width": "µs", "max_charge": "µC", "max_step": "mA", "max_on": "s"}
+
+
+def narrows(old: dict, new: dict) -> str | None:
+    """None if the envelope `new` is everywhere equal to or stricter than `old` (both
+    {channel: ChannelLimits}, as declared_envelope gives them): on every channel each of
+    max_current, max_pulse_width, max_charge, max_step and max_on at most its old value, the
+    frequency band inside the old one. Otherwise the reason, naming the first channel and
+    limit that would widen — a stimulator that is armed takes only a narrower envelope."""
+    if set(new) != set(old):
+        return (f"it drives channels {sorted(old)}, and the new envelope is for channels "
+                f"{sorted(new)}")
+    for channel in sorted(old):
+        before, after = old[channel], new[channel]
+        for name, unit in UPPER_LIMITS.items():
+            was, now = getattr(before, name), getattr(after, name)
+            if now > was:
+                return f"channel {channel}: {name} would rise from {was:g} to {now:g} {unit}"
+        (low, high), (new_low, new_high) = before.frequency, after.frequency
+        if new_low < low or new_high > high:
+            return (f"channel {channel}: the frequency band {new_low:g}–{new_high:g} Hz is not inside "
+                    f"{low:g}–{high:g} Hz")
+    return None
