@@ -40,7 +40,8 @@ class Node:
         self._kernel = functools.partial(entry, self.M)
         self.F, self.I, self.B = pools["f"], pools["i"], pools["b"]
         self._initial = self.M.copy()
-        self._initial_insts = [(info, info.inst) for info in plan.blocks]
+        # an I/O block's instance stays while it runs (a change replaces its parameters only)
+        self._initial_insts = [(info, info.inst, info.inst.p) for info in plan.blocks]
         self.inputs = plan.inputs
         self.outputs = plan.outputs
         self._frames = {p.frame_var: self.view(p.frame_var)
@@ -130,8 +131,9 @@ class Node:
     def reset(self) -> None:
         """Back to the initial state and the initial parameter values (batches emptied)."""
         self.M[:] = self._initial
-        for info, inst in self._initial_insts:
+        for info, inst, params in self._initial_insts:
             info.inst = inst
+            inst.p = params
 
     @property
     def stop_requested(self) -> bool:
@@ -196,9 +198,11 @@ class Node:
             frames = {name: self.output_frame(port) for name, port in ports}
             self._io_call(info, info.inst.consume, k0, done, frames)
 
-    def check_param(self, block: str, param: str, value):
-        """The block instance with `param` = value, validated; UserError if not allowed."""
+    def check_param(self, block: str, param: str, value, base=None):
+        """The block instance with `param` = value, validated, and its data; UserError if not
+        allowed. base: the instance to change (default: the one in force)."""
         info = self.plan.model.blocks[block]
+        base = info.inst if base is None else base
         spec = info.cls.param(param)
         where = Loc(f"change {block}.{param}")
         if spec is None:
@@ -207,32 +211,41 @@ class Node:
                             allowed=one_of(names), hint=did_you_mean(param, names))
         try:
             coerced = spec.coerce(value)
-            params = SimpleNamespace(**{**vars(info.inst.p), param: coerced})
-            inst = info.cls(block, params, info.inst.folder)
+            params = SimpleNamespace(**{**vars(base.p), param: coerced})
+            inst = info.cls(block, params, base.folder)
             if inst.ports() != (info.inputs, info.outputs):
                 raise ParamError(param, "it would change the block's ports", "a value with the same ports")
             inst.check(info.ctx)
             data = inst.data(info.ctx)
+            # the state is kept across a change, so its arrays must keep their sizes (a window
+            # length that sizes a ring buffer would have the kernel index past it)
+            state = inst.state(info.ctx) if not info.cls.io else {}
         except ParamTypeError as exc:
             raise UserError(f"{block}.{param}: {exc.message}", loc=where, allowed=exc.allowed) from None
         except ParamError as exc:
             raise UserError(f"{block}.{param}: {exc.message}", loc=where, allowed=exc.allowed) from None
         names = self.plan.block_vars.get(block, {})
-        for key, value_ in data.items():
-            var = names.get(key)
-            if var is None or np.shape(value_) != self.view(var).shape and np.ndim(value_) != 0:
-                raise UserError(f"{block}.{param} cannot change while running: it changes the size of "
-                                f"the block's data '{key}'", loc=where,
-                                hint="set it before the run with --set instead")
+        for what, arrays in (("data", data), ("state", state)):
+            for key, value_ in arrays.items():
+                var = names.get(key)
+                if var is None or np.shape(value_) != self.view(var).shape and np.ndim(value_) != 0:
+                    raise UserError(f"{block}.{param} cannot change while running: it changes the size of "
+                                    f"the block's {what} '{key}'", loc=where,
+                                    hint="set it before the run with --set instead")
         return inst, data
 
     def set_param(self, block: str, param: str, value) -> None:
-        """Change a parameter now: the block's constants change, its state is kept."""
+        """Change a parameter now: the block's constants change, its state is kept (an I/O
+        block, open, takes the new parameters itself: IOBlock.apply_change)."""
         inst, data = self.check_param(block, param, value)
+        info = self.plan.model.blocks[block]
+        if info.cls.io:
+            self._io_call(info, info.inst.apply_change, param, inst.p)
+            return
         names = self.plan.block_vars[block]
         for key, value_ in data.items():
             self.view(names[key])[...] = value_
-        self.plan.model.blocks[block].inst = inst
+        info.inst = inst
 
     def state_of(self, block: str) -> dict:
         """The current state arrays of a block (views), for tests and inspection."""
