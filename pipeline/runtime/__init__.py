@@ -9,7 +9,7 @@ behind zenoh publishers and subscribers.
 in dependency order, each input frame copied from the node that produced it.
 
 The package: `schedule` (windows), `node` (a compiled node), `session` (all nodes in one
-process), `listener` (what a run hands out).
+process), `listener` (what a run hands out), `tuning` (which changes a running node accepts).
 """
 from .listener import Listener, Result
 from .node import Node, RunFailure
