@@ -24,6 +24,8 @@ The members and the tools:
 - `collector`: the launcher's member: collects, records and assembles the results
 - `launcher`: `rehabflow run` over zenoh: spawns the nodes and watches them
 - `observe`: `rehabflow status`, `rehabflow tap`, `rehabflow router`
+- `tuning`: a node's side of live tuning (`rehabflow set` / `get`), and the sample a change takes
+- `tuning_client`: `rehabflow set` and `rehabflow get` as library calls
 
 README.md, section "Nodes over zenoh", describes the design for users.
 """

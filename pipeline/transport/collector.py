@@ -6,7 +6,8 @@ nothing is published before it listens) and gives credit to (so nodes never outr
 recorded edge is never dropped). Frames are recorded as their bytes arrived, except where a
 stop cuts them: while a node that can stop the session (a stopper) has not got past a window,
 frames of that window are held back; once it has, they are written whole, or cut at the stop
-sample.
+sample. A parameter tuned while the session runs (`rehabflow set`) reaches it as its node's
+param_change event, and is recorded as the same param_change record a `--change` gets.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import time
 
 import numpy as np
 
+from ..changes import ParamChange
 from ..compiler import Port
 from ..frames import FLAG_LAST, FrameError, decode, devices_key, encode, signal_key, timing_key
 from ..runtime import ticks
@@ -198,6 +200,27 @@ class Collector(Participant):
         elif body.get("kind") == "block" and isinstance(body.get("event"), dict):
             for listener in self.timing_listeners:      # an I/O block's event: recorded, shown
                 listener.event(body["event"])
+        elif body.get("kind") == "param_change":
+            self._on_tuned(member, body)
+
+    def _on_tuned(self, member, body: dict) -> None:
+        """A change a node accepted while running: recorded (and shown) with its sample."""
+        try:
+            change = ParamChange(int(body["sample"]), str(body["block"]), str(body["param"]), body["value"])
+        except (KeyError, TypeError, ValueError):
+            self.rejections.reject(f"param_change event of {member.label} without sample, block, param, value")
+            return
+        if self.plan.model.blocks.get(change.block) is None or \
+                self.plan.model.blocks[change.block].node != member.name:
+            self.rejections.reject(f"param_change event of {member.label} for a block it does not run: "
+                                   f"{change.block}")
+            return
+        self.journal.note(f"{change.describe()} (t = {change.sample / self.plan.model.base_rate:.3f} s), "
+                          f"set by {body.get('by', '?')}")
+        if self.recorder is not None:
+            self.recorder.param_change(change)
+        for listener in self.listeners:
+            listener.param_change(change)
 
     # ------------------------------------------------------------------ the end
     def collect(self) -> Stop:

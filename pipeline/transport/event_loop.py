@@ -34,6 +34,7 @@ class Tag(Enum):
     INTERRUPT = auto()     # (INTERRUPT, why): SIGINT or SIGTERM in this process
     TIMING = auto()        # (TIMING, key, payload): a live node's frame timing (a frame)
     DEVICES = auto()       # (DEVICES, key, payload): a live node's devices' state (JSON)
+    TUNE = auto()          # (TUNE, query): a zenoh query asking a node to change parameters
 
 
 @dataclass

@@ -7,8 +7,14 @@ Every key starts with `rehabflow/<session>/`, so two sessions never see each oth
     rehabflow/<s>/@node/<name>/progress          windows the node has completed (credits), and
                                                  the stop sample once it knows it: `10 stop=78`
     rehabflow/<s>/@node/<name>/event             JSON: ready, finished (with the stop sample
-                                                 once known: `stop`), failed, lost, missing …
+                                                 once known: `stop`), failed, lost, missing,
+                                                 param_change (a tuned value and its sample) …
     rehabflow/<s>/@node/<name>/status            queryable: JSON counters (rehabflow status)
+    rehabflow/<s>/@node/<name>/params            queryable: JSON, the values in force of its
+                                                 blocks' parameters (rehabflow get)
+    rehabflow/<s>/@node/<name>/tune              queryable: JSON changes asked for (rehabflow
+                                                 set); the reply says accepted, at which
+                                                 sample, or refused and why
     rehabflow/<s>/@observer/<name>/…             the same for observers (the launcher's collector
                                                  and recorder) that the nodes wait for
     rehabflow/<s>/@control/stop                  JSON {sample, by, reason}: end the session

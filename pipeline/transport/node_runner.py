@@ -3,7 +3,8 @@
 Per window of the schedule (pipeline.transport.plan: its index, its first base-rate sample
 `start` and its `length`), a node
 
-1. applies the parameter changes due at `start` to its own blocks;
+1. applies the parameter changes due at `start` to its own blocks (`--change`, and those tuned
+   while it runs: pipeline/transport/tuning.py);
 2. in a simulation, waits for credit: every node that reads its outputs (and every observer
    it was told to wait for) has completed the window 64 before this one or later. A producer
    therefore never runs more than 64 windows ahead, so no queue grows without bound and
@@ -59,10 +60,12 @@ from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .checks import checked_frame
 from .control import Stop
+from .event_loop import Tag
 from .membership import MemberState, Refused
 from .participant import Participant
 from .ports import InputPort, OutputPort
 from .timing import NodeTiming
+from .tuning import TuningService
 
 CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
 MISSING_NOTE_EVERY = 1.0      # s: how often a live node says an input was missing at its deadline
@@ -101,7 +104,14 @@ class NodeRunner(Participant):
         members = self.membership.members
         self.credit_from = [members[("node", reader)] for reader in sorted(plan.downstream(name))] + \
                            [member for (kind, _), member in members.items() if kind == "observer"]
-        self._own_changes = [change for change in plan.changes if plan.model.blocks[change.block].node == name]
+        #: its blocks' parameter changes not applied yet, in sample order (--change, and tuned
+        #: ones inserted by `tuning`); a change takes effect at the first sample of a window
+        self.pending_changes = sorted((change for change in plan.changes
+                                       if plan.model.blocks[change.block].node == name), key=lambda c: c.sample)
+        #: the first window whose changes are not applied yet: where a tuned change goes
+        self.open_window = 0
+        self.run_context: RunContext | None = None
+        self.tuning = TuningService(self)
         self._missing_noted_at = {}
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
@@ -153,6 +163,7 @@ class NodeRunner(Participant):
         self.paced = plan.live.live and not any(inp.port.signal not in plan.ahead for inp in self.inputs)
         if plan.live.live:
             self.timing = NodeTiming(plan, self.name, self.connection, node, warn=self.journal.note)
+        self.tuning.declare()
 
     # ----------------------------------------------------------------------- running
     def run(self) -> Stop:
@@ -162,17 +173,19 @@ class NodeRunner(Participant):
             self.open()
             try:
                 self.build()
-                for change in self._own_changes:
+                for change in self.pending_changes:
                     self.node.check_param(change.block, change.param, change.value)
                 if self.plan.live.live:
                     self.node.live_check()       # before anything of the world is opened
-                self.node.open(RunContext(live=self.plan.live.live, session=self.session_id, frame=self.plan.frame,
-                                          arming=self.plan.live.arming, shadow=self.plan.live.shadow,
-                                          emit=self._emit, lab_model=LabModel,
-                                          operator_armed=self.control.operator_armed,
-                                          estop=self.control.estop))
+                self.run_context = RunContext(live=self.plan.live.live, session=self.session_id, frame=self.plan.frame,
+                                              arming=self.plan.live.arming, shadow=self.plan.live.shadow,
+                                              emit=self._emit, lab_model=LabModel,
+                                              operator_armed=self.control.operator_armed,
+                                              estop=self.control.estop)
+                self.node.open(self.run_context)
                 if self.plan.live.live:
                     self.node.warm_up()          # every kernel has run once before anything arms
+                    self.tuning.warm_up()        # and every tunable parameter's change path
             except Exception as exc:
                 raise _failure(self.name, exc) from exc
             self.declare()
@@ -228,6 +241,12 @@ class NodeRunner(Participant):
         """An I/O block's event (RunContext.emit): to the session (the collector records it)."""
         self.connection.publish_event("block", event={"kind": kind, "node": self.name, **fields})
 
+    def handle(self, message) -> None:
+        if message[0] is Tag.TUNE:
+            self.tuning.answer(message[1])
+        else:
+            super().handle(message)
+
     def close_node(self) -> None:
         if self.node is not None:
             self.node.close()
@@ -241,7 +260,7 @@ class NodeRunner(Participant):
         if timing is not None:
             timing.start(control.go_at)
             node.start(control.go_at)
-        changes = list(self._own_changes)
+        changes = self.pending_changes
         if node.plan.ahead:
             node.step(0, 0)                # window 0 of each delay sent ahead: its initial state
             self._publish_ahead(0)
@@ -262,6 +281,7 @@ class NodeRunner(Participant):
             while changes and changes[0].sample <= start:
                 change = changes.pop(0)
                 node.set_param(change.block, change.param, change.value)
+            self.open_window = window + 1
             if timing is not None:
                 # released when its last sample is due (pipeline/runtime/pacing.py); inputs from
                 # other nodes may be late by the deadline, then the missing-input policy applies
