@@ -82,7 +82,10 @@ class IlcP(Block):
 
     def data(self, ctx):
         n = trial_samples(self.p.trial_length, ctx.fs)
-        sos, zi = np.zeros((1, 6)), np.zeros((1, 2))
+        # sized by the order alone (a Butterworth low-pass of order N has ⌈N/2⌉ sections), so
+        # that q_cutoff may change while the session runs, to or from 0 too
+        sections = -(-self.p.q_order // 2)
+        sos, zi = np.zeros((sections, 6)), np.zeros((sections, 2))
         if self.p.q_cutoff > 0:
             from scipy.signal import butter, sosfilt_zi
             sos = butter(self.p.q_order, self.p.q_cutoff, fs=ctx.fs, output="sos")
