@@ -41,7 +41,7 @@ class Node:
         self.F, self.I, self.B = pools["f"], pools["i"], pools["b"]
         self._initial = self.M.copy()
         # an I/O block's instance stays while it runs (a change replaces its parameters only)
-        self._initial_insts = [(info, info.inst, info.inst.p) for info in plan.blocks]
+        self._initial_insts = [(info, info.inst, info.inst.p) for info in plan.blocks + plan.io_blocks]
         self.inputs = plan.inputs
         self.outputs = plan.outputs
         self._frames = {p.frame_var: self.view(p.frame_var)
@@ -131,6 +131,11 @@ class Node:
     def reset(self) -> None:
         """Back to the initial state and the initial parameter values (batches emptied)."""
         self.M[:] = self._initial
+        self.restore_parameters()
+
+    def restore_parameters(self) -> None:
+        """The model's blocks back to their initial instances and parameter values (a change
+        replaces them while it runs; the model itself must come out of a run as it went in)."""
         for info, inst, params in self._initial_insts:
             info.inst = inst
             inst.p = params

@@ -136,6 +136,7 @@ class Session:
         finally:
             for node in self.nodes.values():
                 node.close()                   # the devices safe first, then the listeners
+                node.restore_parameters()      # the changes made while it ran leave the model
             delivery.deliver(progress.reached)  # what ran before an interruption is kept
             result = self._result(collector, progress, ending, pacer)
             for listener in listeners:
