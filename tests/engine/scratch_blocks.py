@@ -177,3 +177,28 @@ class ScratchActuator(IOBlock):
 SCRATCH_TYPES = SCRATCH_TYPES + (ScratchActuator,)
 for _cls in (ScratchActuator,):
     registry().pop(_cls.type)
+
+
+class ScratchDial(IOBlock):
+    """A sink with a tunable setting: it notes (sample, setting) per frame in `seen`, and fails
+    a frame that reaches an instance it did not open (a change must keep the open instance).
+    """
+
+    type = "scratch_dial"
+    domain = "scratch"
+    params = (Param("setting", "float", default=1.0, tunable=True, doc="noted with each frame"),)
+    inputs = (In("in", width=1),)
+    seen: list = []
+
+    def open(self, ctx):
+        self.ctx = ctx
+        self.opened = True
+
+    def consume(self, k0, n, frames):
+        if not getattr(self, "opened", False):
+            raise RuntimeError("a frame reached an instance that was never opened")
+        ScratchDial.seen.append((k0, self.p.setting))
+
+
+SCRATCH_TYPES = SCRATCH_TYPES + (ScratchDial,)
+registry().pop(ScratchDial.type)
