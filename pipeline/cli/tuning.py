@@ -53,7 +53,8 @@ def split_set_arguments(arguments) -> tuple[str | None, list[str]]:
             raise UserError(f"set {text!r}: expected BLOCK.PARAM=VALUE (only the first argument may be a "
                             "session id)", loc=Loc("set"), allowed="e.g. rehabflow set law.k1=20")
     if not assignments:
-        raise UserError("set: nothing to set", loc=Loc("set"), allowed="[SESSION] BLOCK.PARAM=VALUE …")
+        raise UserError(f"set {named!r}: expected BLOCK.PARAM=VALUE after the session", loc=Loc("set"),
+                        allowed="[SESSION] BLOCK.PARAM=VALUE …, e.g. rehabflow set law.k1=20")
     return named, assignments
 
 
