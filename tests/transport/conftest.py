@@ -95,10 +95,8 @@ def same_signals(a: dict, b: dict) -> str:
     return ""
 
 
-@pytest.fixture
-def tx():
-    """The helpers above, for test modules (conftest is not importable under importlib mode).
-    Whatever a test started with tx.start_cli is killed (its whole process group) at the end."""
+def _helpers():
+    """The helpers above as one namespace, and the list of what its start_cli started."""
     from types import SimpleNamespace
     started = []
 
@@ -106,9 +104,13 @@ def tx():
         proc = start_cli(*args, **kw)
         started.append(proc)
         return proc
-    yield SimpleNamespace(cli=cli, start_cli=start, processes_with=processes_with,
-                          wait_for=wait_for, run_threads=run_threads, same_signals=same_signals,
-                          root=ROOT, graphs=GRAPHS)
+    return SimpleNamespace(cli=cli, start_cli=start, processes_with=processes_with,
+                           wait_for=wait_for, run_threads=run_threads, same_signals=same_signals,
+                           root=ROOT, graphs=GRAPHS), started
+
+
+def _kill(started) -> None:
+    """Each process started (its whole process group) killed, if it still runs."""
     for proc in started:
         if proc.poll() is None:
             try:
@@ -116,3 +118,21 @@ def tx():
             except ProcessLookupError:
                 pass
             proc.communicate(timeout=30)
+
+
+@pytest.fixture
+def tx():
+    """The helpers above, for test modules (conftest is not importable under importlib mode).
+    Whatever a test started with tx.start_cli is killed (its whole process group) at the end."""
+    helpers, started = _helpers()
+    yield helpers
+    _kill(started)
+
+
+@pytest.fixture(scope="module")
+def tx_module():
+    """The same helpers for a module's own fixtures (a session several tests share): what they
+    started is killed once the module's tests are done."""
+    helpers, started = _helpers()
+    yield helpers
+    _kill(started)
