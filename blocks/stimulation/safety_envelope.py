@@ -99,6 +99,11 @@ class ChannelLimits:
         limits._within(device, where)
         return limits
 
+    def summary(self) -> str:
+        """The limits in a line, for the operator's terminal."""
+        return (f"≤{self.max_current:g} mA, ≤{self.max_pulse_width:g} µs, {self.frequency[0]:g}–{self.frequency[1]:g} Hz, "
+                f"≤{self.max_charge:g} µC, ±{self.max_step:g} mA/update, ≤{self.max_on:g} s on")
+
     def _within(self, device: DeviceRanges, where: str) -> None:
         beyond = [(f"max_current {self.max_current:g} mA", self.max_current > device.current,
                    f"at most the device's {device.current:g} mA"),
@@ -198,6 +203,13 @@ class Envelope:
         if self.update_interval is None:
             self.update_interval = 1.0 / self.frequency
 
+    def summary(self) -> str:
+        """The envelope in a line: the limits (per channel where they differ) and the policy."""
+        lines = {channel: limits.summary() for channel, limits in self.limits.items()}
+        if len(set(lines.values())) == 1:
+            return f"{next(iter(lines.values()))}; {self.policy}"
+        return "; ".join(f"ch {channel}: {text}" for channel, text in lines.items()) + f"; {self.policy}"
+
     def apply(self, currents: dict, widths: dict, interval: float | None = None) -> tuple[dict, dict, list]:
         """One update: {channel: mA} and {channel: µs} asked → (currents, widths, hits) to send,
         on the device's grid; interval: s since the previous update (default update_interval),
@@ -235,8 +247,8 @@ class Envelope:
         if abs(current - last) > limits.max_step + 1e-12:
             stepped = last + math.copysign(limits.max_step, current - last)
             current = hit("max_step", current, last if refuse else stepped)
-        current = min(self._on_grid(current, last), self._on_grid(limits.max_current, math.inf),
-                      self._on_grid(charge_current, math.inf))       # the upper limits win
+        current = min(self._on_grid(current, last), self._grid_below(limits.max_current),
+                      self._grid_below(charge_current))               # the upper limits win
         current = self._on_time(channel, limits, current, period, hit)
         self.last_current[channel] = current
         return current, float(width), hits
@@ -246,6 +258,10 @@ class Envelope:
         steps = current / self.device.current_step
         rounded = math.floor(steps + 1e-9) if current >= last else math.ceil(steps - 1e-9)
         return rounded * self.device.current_step
+
+    def _grid_below(self, limit: float) -> float:
+        """The largest current on the device's grid at or below an upper limit."""
+        return math.floor(limit / self.device.current_step + 1e-9) * self.device.current_step
 
     def _on_time(self, channel: int, limits: ChannelLimits, current: float, period: float, hit) -> float:
         if channel in self.locked_off:
