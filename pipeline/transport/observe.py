@@ -40,19 +40,26 @@ def connect(session: str | None, endpoints=(), mode: str = "peer", tls=None, not
     return open_session(conf, (), list(endpoints)), session, info
 
 
+def json_replies(zenoh_session, key: str, timeout: float = 2.0) -> list[dict]:
+    """The JSON answers of every member that answers a query on `key` (not only the "best"
+    one); an answer that is an error or not JSON is left out."""
+    out = []
+    for reply in zenoh_session.get(key, timeout=timeout, target=zenoh.QueryTarget.ALL,
+                                   consolidation=zenoh.ConsolidationMode.NONE):
+        if reply.ok is None:
+            continue
+        try:
+            out.append(json.loads(reply.ok.payload.to_bytes()))
+        except ValueError:
+            continue
+    return out
+
+
 def query_status(zenoh_session, session: str, timeout: float = 2.0) -> dict:
     """name -> status dict of every member that answers."""
     out = {}
-    for kind in ("node", "observer"):   # every member answers (not only the "best" one)
-        for reply in zenoh_session.get(keys.members_key(session, kind, "status"), timeout=timeout,
-                           target=zenoh.QueryTarget.ALL,
-                           consolidation=zenoh.ConsolidationMode.NONE):
-            if reply.ok is None:
-                continue
-            try:
-                body = json.loads(reply.ok.payload.to_bytes())
-            except ValueError:
-                continue
+    for kind in ("node", "observer"):
+        for body in json_replies(zenoh_session, keys.members_key(session, kind, "status"), timeout):
             out[(body.get("kind", kind), body.get("name", "?"))] = body
     return out
 

@@ -14,12 +14,10 @@ import json
 import socket
 import sys
 
-import zenoh
-
 from ..errors import Diagnostic, Loc, UserError, did_you_mean, one_of
 from ..graph.yamlsource import parse_value_text
 from . import keys
-from .observe import alive_tokens, connect
+from .observe import alive_tokens, connect, json_replies
 
 ANSWER_TIMEOUT = 5.0       # s: how long a node may take to answer
 
@@ -42,17 +40,8 @@ def parse_assignment(text: str) -> tuple[str, str, object]:
 
 def query_params(zenoh_session, session: str, timeout: float = 2.0) -> dict:
     """node -> its answer to a params query (its blocks' values, its pending changes)."""
-    out = {}
-    for reply in zenoh_session.get(keys.members_key(session, "node", "params"), timeout=timeout,
-                                   target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE):
-        if reply.ok is None:
-            continue
-        try:
-            body = json.loads(reply.ok.payload.to_bytes())
-        except ValueError:
-            continue
-        out[body.get("node", "?")] = body
-    return out
+    return {body.get("node", "?"): body
+            for body in json_replies(zenoh_session, keys.members_key(session, "node", "params"), timeout)}
 
 
 def _nodes_answering(zenoh_session, session: str) -> dict:
