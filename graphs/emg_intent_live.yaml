@@ -21,7 +21,8 @@ params:
   emg_input: emg_in_synthetic.yaml   # emg_in_synthetic.yaml, emg_in_daq.yaml or emg_in_lsl.yaml
 
 live:
-  overrun: stop       # a frame later than its deadline stops the session (and the stimulation)
+  overrun: warn       # a late frame is counted and reported; the stimulator stops on its own when
+                      # frames stop coming (its stale_after, 100 ms); `stop` ends the session at once
 
 blocks:
   chain:

@@ -54,9 +54,12 @@ WINDOW_SECONDS = 5.0       # the statistics shown live cover this much wall time
 class Overrun(Exception):
     """The overrun policy `stop` ended the run."""
 
-    def __init__(self, frame: int, tet: float, period: float):
-        super().__init__(f"frame {frame} overran its deadline: task execution time {tet * 1e3:.3f} ms "
-                         f"for a frame of {period * 1e3:.3f} ms (overrun policy: stop)")
+    def __init__(self, frame: int, tet: float, period: float, lateness: float = 0.0):
+        cause = (f"it started {lateness * 1e3:.3f} ms late (the process was not scheduled in time) and its "
+                 f"work took {tet * 1e3:.3f} ms" if lateness + tet > period > tet
+                 else f"task execution time {tet * 1e3:.3f} ms")
+        super().__init__(f"frame {frame} overran its deadline: {cause}, for a frame of {period * 1e3:.3f} ms "
+                         f"(overrun policy: stop)")
         self.frame = frame
 
 
@@ -208,7 +211,7 @@ class Pacer:
         if timing.overran:
             period = deadline - (self._started - lateness)
             if self.policy == "stop":
-                raise Overrun(self.frame - 1, timing.tet, period)
+                raise Overrun(self.frame - 1, timing.tet, period, lateness)
             if self.policy == "warn" and end - self._warned_at >= 1.0:
                 self._warned_at = end
                 self.warn(f"overrun at frame {self.frame - 1}: task execution time "
