@@ -5,8 +5,9 @@ Run:  python bench/stim_bench.py                  (10 minutes live, then the fau
       python bench/stim_bench.py --no-faults      (the live session only)
 
 1. A live run of graphs/emg_intent_live.yaml (the simulated subject's EMG, its grasps repeated
-   for the whole run) against the Rehastim2 emulator on a pseudo-terminal, armed at once. The
-   emulator timestamps every packet as it arrives; from them:
+   for the whole run) against the Rehastim2 emulator on a pseudo-terminal, in a process of its
+   own (`rehabflow emulate rehastim2`), armed at once. The emulator timestamps every packet as
+   it arrives, in its log; from them:
    - the update jitter on the wire: each StartChannelListMode's interval from the previous one,
      minus the stimulation period (50 ms at 20 Hz): p50 / p99 / max of its magnitude
      (target: p99 under 2 ms);
@@ -26,10 +27,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -37,9 +40,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import pipeline                                                    # noqa: E402
-from blocks.io.rehastim2.emulator import Rehastim2Emulator         # noqa: E402
+from blocks.io.rehastim2.device_log import load_log                # noqa: E402
 from pipeline.block import RunContext                              # noqa: E402
-from tests.stimulation.faults import outside_envelope              # noqa: E402
+from tests.stimulation.faults import Events, outside_envelope      # noqa: E402
 
 GRAPH = ROOT / "graphs" / "emg_intent_live.yaml"
 PERIOD = 0.05                 # s: 20 Hz
@@ -55,18 +58,50 @@ def repeated_grasps(seconds: float) -> str:
     return "[" + ", ".join([GRASPS[1:-1]] * times) + "]"
 
 
+class DeviceProcess:
+    """`rehabflow emulate rehastim2` in a process of its own, as a real device is outside the
+    session's process (in the same one, its thread would compete for the GIL with the loop);
+    its log (JSON lines) is read back when it has stopped."""
+
+    def __init__(self, log: Path):
+        self.log = log
+        self.process = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "emulate", "rehastim2",
+                                         "--record", str(log)], cwd=ROOT, stdout=subprocess.PIPE,
+                                        stderr=subprocess.DEVNULL, text=True)
+        self.port = self.process.stdout.readline().strip()
+
+    def stop(self) -> list[dict]:
+        self.process.send_signal(signal.SIGTERM)
+        self.process.wait(timeout=30)
+        return load_log(self.log)
+
+
+def received_times(log: list[dict], packet: str | None = None) -> np.ndarray:
+    """When the device received each valid packet (of one kind, if given), on its clock (s)."""
+    return np.array([r["t"] for r in log if r["kind"] == "received" and r["packet"]
+                     and (packet is None or r["packet"].startswith(packet))])
+
+
 def live_session(minutes: float) -> None:
     seconds = minutes * 60.0
-    with tempfile.TemporaryDirectory() as folder, \
-            Rehastim2Emulator(record=Path(folder) / "rehastim2.jsonl") as emulator:
-        print(f"live session: {GRAPH.relative_to(ROOT)} for {seconds:g} s against the emulator on {emulator.port} ...",
+    with tempfile.TemporaryDirectory() as folder:
+        device = DeviceProcess(Path(folder) / "rehastim2.jsonl")
+        print(f"live session: {GRAPH.relative_to(ROOT)} for {seconds:g} s against the emulator on {device.port} ...",
               flush=True)
-        report = pipeline.run(GRAPH, live=True, arming="auto", duration=seconds, placement="in-process",
-                              set_args=[f"stimulator.port={emulator.port}", f"chain.activation={repeated_grasps(seconds)}"],
-                              run_context=RunContext())
-        updates = np.array(emulator.update_times())
-        gaps = np.array(emulator.keepalive_gaps())
-        pulses = emulator.pulses()
+        events = Events()
+        try:
+            report = pipeline.run(GRAPH, live=True, arming="auto", duration=seconds, placement="in-process",
+                                  set_args=[f"stimulator.port={device.port}",
+                                            f"chain.activation={repeated_grasps(seconds)}"],
+                                  run_context=RunContext(), listeners=[events])
+        finally:
+            log = device.stop()
+    updates = received_times(log, "StartChannelListMode")
+    gaps = np.diff(received_times(log))                   # the link's silences, from the InitAck on
+    pulses = [SimpleNamespace(**r) for r in log if r["kind"] == "pulse"]
+    for stop in events.of("stimulation_stopped"):
+        print(f"  stimulation stopped at {stop['sample'] / 2000.0:.2f} s: {stop['reason']}")
+    print(f"  envelope limits hit: {len(events.of('limit'))} times")
     jitter_ms = np.abs(np.diff(updates) - PERIOD) * 1e3
     print(f"  updates on the wire: {len(updates)} (expected {seconds / PERIOD:.0f})")
     print(f"  update jitter: p50 {np.percentile(jitter_ms, 50):.3f} ms, p99 {np.percentile(jitter_ms, 99):.3f} ms, "

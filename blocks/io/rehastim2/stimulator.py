@@ -29,6 +29,7 @@ policy's consent) it initialises the channel list; the next update starts stimul
 from __future__ import annotations
 
 import atexit
+import os
 import threading
 import time
 from collections import Counter
@@ -44,6 +45,9 @@ from .link import RESPONSE_TIME, LinkError, NoAnswer, PortLost, Rehastim2Link
 POLL = 0.002              # s: the longest the thread sleeps between two checks of the stop conditions
 ANSWER_SLICE = 0.01       # s: the pieces an answer is waited for in (the serial read's own timeout)
 STOP_JOIN = 0.5           # s: how long safe() waits for the thread to have stopped
+#: SCHED_FIFO priority of the thread, where the system allows it: that of the pacing thread
+#: (pipeline/runtime/pacing.py), whose frame's update it sends; it never spins (it waits POLL)
+FIFO_PRIORITY = 50
 STOP_ATTEMPTS = 5         # StopChannelListMode sent at most this often until the device acknowledges it
 
 
@@ -184,6 +188,7 @@ class Stimulator:
 
     # ------------------------------------------------------------------ the thread
     def _run(self) -> None:
+        _as_urgent_as_the_loop()
         try:
             while True:
                 with self._wake:
@@ -407,3 +412,13 @@ class Stimulator:
 def limit_counts(hits_by: Counter) -> dict:
     """{"ch 2 max_step": 4, …}, the most hit first: what the operator's terminal aggregates."""
     return {f"ch {channel} {limit}": count for (channel, limit), count in hits_by.most_common()}
+
+
+def _as_urgent_as_the_loop() -> None:
+    """This thread under SCHED_FIFO, as the pacing thread is, where the system allows it: an
+    update leaves as soon as its frame is computed (an ordinary thread on a busy machine wakes
+    milliseconds late); refused, it stays an ordinary thread."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+    except (OSError, AttributeError):
+        pass
