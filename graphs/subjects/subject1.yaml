@@ -46,6 +46,24 @@ stimulation:
     max_on: 20            # s of continuous stimulation on one array
     on_violation: clamp   # or refuse: 0 mA for an update outside the envelope
 
+# The data glove of a live matrix scan (rehabflow scan --live; graphs/subsystems/glove_lsl.yaml):
+# its LSL stream, the 8 channels over MCP and PIP of index, middle, ring and little finger (in
+# that order; one-based indices or the stream's channel labels) and their calibration: each
+# sensor's raw reading with the hand flat on a table (every joint 0°) and closed in a fist
+# (flat_angles, fist_angles: [MCP, PIP] of every finger, or 8 values, measured with a goniometer).
+# The readings here are examples for a 22-sensor CyberGlove (the paper's glove; 8-bit readings):
+# read this subject's own in both postures before a live scan.
+glove:
+  name: CyberGlove        # the LSL stream's name ('' = any)
+  stream_type: ""         # its type ('' = any)
+  channels: 22            # channels in the stream
+  sensors: [5, 6, 8, 9, 12, 13, 16, 17]    # index MPJ, PIJ, middle MPJ, PIJ, ring …, pinkie …
+  session: rehabflow      # the LSL SessionID of the lab's streams
+  flat: [212, 198, 220, 205, 209, 201, 215, 190]
+  fist: [96, 71, 101, 80, 93, 77, 104, 69]
+  flat_angles: [0, 0]     # ° [MCP, PIP]: flat on a table
+  fist_angles: [90, 100]  # ° [MCP, PIP]: the fist, as the therapist closes it
+
 # The simulated hand that stands in for this subject in simulation (hand_model): its anatomy is
 # drawn from this seed around the paper's targets (grasp:, release: above), which makes them
 # good solutions of the scan.
