@@ -2,10 +2,11 @@
 after each trial, so that an interrupted scan (Ctrl-C, a lost glove, a crash) resumes where it
 stopped instead of stimulating the patient again.
 
-It is JSON: {"format": 1, "scan": {profile, posture, seed, search, envelope, labels}, "trials":
-[{pads, current, angles, error, rms}, …], "world": {…}}. A state file resumes only the scan it
-was written by (the same profile, posture, seed, search, envelope and array); it is written to
-a temporary file and renamed, so it is whole whenever it exists.
+It is JSON: {"format": 1, "scan": {profile, posture, seed, search, envelope, labels, kind},
+"trials": [{pads, current, angles, error, rms}, …], "world": {…}}. A state file resumes only the
+scan it was written by (the same profile, posture, seed, search, envelope and array, and the
+same kind of world: simulated or live); it is written to a temporary file and renamed, so it is
+whole whenever it exists.
 """
 from __future__ import annotations
 
@@ -21,10 +22,11 @@ from .trials import Candidate, Measurement, Trial
 FORMAT = 1
 
 
-def describe_scan(profile, posture: str, seed: int, search: str, envelope: dict, labels) -> dict:
+def describe_scan(profile, posture: str, seed: int, search: str, envelope: dict, labels,
+                  kind: str = "simulated") -> dict:
     """What identifies a scan: a state file resumes only a scan with the same description."""
     return {"profile": str(Path(profile).resolve()), "posture": posture, "seed": int(seed),
-            "search": search, "envelope": envelope, "labels": list(labels)}
+            "search": search, "envelope": envelope, "labels": list(labels), "kind": kind}
 
 
 def load_state(path: Path, scan: dict) -> tuple[list, dict]:

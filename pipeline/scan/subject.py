@@ -25,9 +25,19 @@ from .trials import MeasurementLost, Trial, Trials
 MAX_TRIALS = 60
 
 
-def state_path_of(profile: Path, posture: str) -> Path:
-    """Where a scan keeps its state by default: beside the profile."""
-    return profile.with_name(f"{profile.stem}.{posture}.scan-state.json")
+def check_profile(profile) -> Path:
+    """The subject profile's path, or a UserError if there is no such file."""
+    profile = Path(profile)
+    if not profile.is_file():
+        raise UserError(f"subject profile not found: {profile}", loc=Loc("--subject"),
+                        allowed="a subject profile (YAML), e.g. graphs/subjects/subject1.yaml")
+    return profile
+
+
+def state_path_of(profile: Path, posture: str, kind: str = "simulated") -> Path:
+    """Where a scan keeps its state by default: beside the profile (a live scan's apart)."""
+    live = "live-" if kind == "live" else ""
+    return profile.with_name(f"{profile.stem}.{posture}.{live}scan-state.json")
 
 
 def result_keys(posture: str) -> tuple:
@@ -95,10 +105,7 @@ def scan(profile, posture: str, *, seed: int = 0, max_trials: int = MAX_TRIALS, 
     the profile, noise from `seed`); state: the state file (default: beside the profile), resumed
     when it exists unless restart; write=False: a dry run. The result is written only when it is
     within the profile's tolerance; the state file goes once it is."""
-    profile = Path(profile)
-    if not profile.is_file():
-        raise UserError(f"subject profile not found: {profile}", loc=Loc("--subject"),
-                        allowed="a subject profile (YAML), e.g. graphs/subjects/subject1.yaml")
+    profile = check_profile(profile)
     if max_trials < 1:
         raise UserError(f"--max-trials must be at least 1, got {max_trials}", loc=Loc("--max-trials"))
     envelope = read_envelope(profile)
@@ -106,10 +113,10 @@ def scan(profile, posture: str, *, seed: int = 0, max_trials: int = MAX_TRIALS, 
                                                               set_args=set_args)
     space = SearchSpace.of(world.labels, world.positions, envelope)
     search = MatrixScan(space, seed)
-    state = Path(state) if state is not None else state_path_of(profile, posture)
+    state = Path(state) if state is not None else state_path_of(profile, posture, world.kind)
     if restart and state.exists():
         state.unlink()
-    description = describe_scan(profile, posture, seed, search.name, envelope.as_dict(), space.labels)
+    description = describe_scan(profile, posture, seed, search.name, envelope.as_dict(), space.labels, world.kind)
     try:
         outcome = run_search(search, world, space, tolerance=envelope.tolerance, max_trials=max_trials,
                              state=state, scan=description, on_trial=on_trial)

@@ -89,6 +89,9 @@ class Trials(ABC):
 
     labels: tuple
     positions: np.ndarray
+    #: what carries the trials out ("simulated", "live"): a state file resumes only a scan of the
+    #: same kind, so that trials on the simulated hand never stand for a patient's
+    kind: str = "simulated"
 
     @abstractmethod
     def stimulate(self, candidate: Candidate) -> Measurement:
