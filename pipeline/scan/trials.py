@@ -66,15 +66,14 @@ class Trials(ABC):
     """The stimulator, its electrode array and the posture measurement, one trial at a time.
 
     The simulated implementation is `pipeline.scan.simulated.SimulatedTrials` (the hand model,
-    through graphs/scan_trial.yaml). A live implementation (the stimulator issue's `rehastim2`
-    sink and the glove input over LSL, in a live graph like scan_trial.yaml with the hand
-    model replaced by the glove) must provide, with nothing else changing in the search:
+    through graphs/scan_trial.yaml); the live one is `pipeline.scan.live.LiveTrials` (the
+    `rehastim2` sink and a data glove over LSL, through graphs/scan_trial_live.yaml). Each
+    provides, with nothing else changing in the search:
 
     - `labels` and `positions`: the pads of the array being scanned, as its electrode_array
       block declares them (labels row by row; grid positions in pad pitches);
-    - `stimulate(candidate)`: connect the channel to exactly the candidate's pads through the
-      relay matrix (electrode_array with routing: select; the relays settle before the first
-      pulse), stimulate at the candidate's amplitude for the stimulation time with the sink's
+    - `stimulate(candidate)`: connect the channel to exactly the candidate's pads (the relay
+      matrix; live, no block drives it: LiveTrials asks the operator), stimulate at the candidate's amplitude for the stimulation time with the sink's
       limits set to the scan's envelope (the sink refuses anything above max_current itself),
       average the glove's MCP/PIP angles over the measurement window, score them with
       posture_rms (eq. 15), then keep the channel off for the rest time before returning;
