@@ -39,7 +39,7 @@ from .trials import REST, Candidate, Measurement, MeasurementLost
 LIVE_TRIAL_GRAPH = "graphs/scan_trial_live.yaml"
 #: the glove inputs of the live trial graph (its `glove_input`), by the name `--glove` gives
 GLOVES = {"lsl": "glove_lsl.yaml", "simulated": "glove_simulated.yaml"}
-GLOVE_BLOCKS = ("glove.sensors",)        # the glove's own input (glove_lsl.yaml's lsl_in)
+GLOVE_STREAM = "glove.sensors"            # the glove's own input (glove_lsl.yaml's lsl_in)
 STIMULATOR = "stimulator"
 CHANNEL_OF = {"grasp": 0, "release": 1}   # the array's place in the stimulator's channels (the mux)
 
@@ -93,7 +93,7 @@ class LiveTrials(TrialGraph):
                 result = self.session.run(self.samples, listeners=[stimulator], changes=changes,
                                           live=self.options, warn=self.warn, run=self.run_context)
         except UserError as exc:
-            lost = [d for d in exc.diagnostics if d.block in GLOVE_BLOCKS]
+            lost = [d for d in exc.diagnostics if d.block == GLOVE_STREAM]
             if lost:
                 raise MeasurementLost(f"the glove: {lost[0].message}") from None
             raise

@@ -12,6 +12,7 @@ import re
 import selectors
 import signal
 import subprocess
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +80,34 @@ def test_a_live_scan_on_simulated_hardware_reaches_the_simulations_result(rehast
     assert all(1.3 <= group[-1].t - group[0].t <= 1.6 for group in groups)       # 1.5 s each
     assert outside_envelope(pulses, ENVELOPE) == []
     assert len([t for t in rehastim2.stop_times()]) >= len(live.outcome.trials)  # stopped after each
+
+
+def test_a_trial_whose_stimulation_stopped_before_its_measurement_does_not_count(rehastim2, tmp_path):
+    """An electrode error while a trial stimulates: the sink stops (latched), the trial is not
+    scored as if it had stimulated, the scan stops with the trials before it kept."""
+    profile = profile_copy(tmp_path, "electrode.yaml")
+    trials = LiveTrials(profile, "grasp", glove="simulated", set_args=[f"stimulator.port={rehastim2.port}"])
+
+    def after(trial):                  # trial 2 is the first to stimulate: the fault comes in trial 3
+        if trial.number == 2:
+            threading.Thread(target=electrode_error_in_the_second_stimulation, args=(rehastim2,), daemon=True).start()
+    with pytest.raises(UserError) as err:
+        scan(profile, "grasp", trials=trials, on_trial=after)
+    state = tmp_path / "electrode.grasp.live-scan-state.json"
+    assert re.search(r"the posture could not be measured \(the stimulator stopped before the posture was "
+                     r"measured \(sample \d+\): .*electrode.*\): stimulation is off; the 2 trials so far are "
+                     rf"kept in {re.escape(str(state))}", str(err.value)), str(err.value)
+    groups = stimulated_trials(rehastim2.pulses())
+    assert len(groups) == 2 and groups[-1][-1].t - groups[-1][0].t < 1.3      # the third trial cut short
+
+
+def electrode_error_in_the_second_stimulation(emulator) -> None:
+    """An electrode error 0.3 s after the second stimulating trial began."""
+    def on_for_a_while(device):
+        groups = stimulated_trials(device.pulses)
+        return len(groups) >= 2 and groups[1][-1].t - groups[1][0].t >= 0.3
+    if emulator.wait_until(on_for_a_while, 60.0):
+        emulator.electrode_error()
 
 
 def test_a_scan_the_stimulator_would_clamp_is_refused_before_any_device_opens(rehastim2, tmp_path):
