@@ -102,7 +102,8 @@ def scan(profile, posture: str, *, seed: int = 0, max_trials: int = MAX_TRIALS, 
     """Scan `posture` ("grasp" or "release") for the subject `profile`, and write the result.
 
     trials: the world to stimulate (default: the simulated hand of graphs/scan_trial.yaml with
-    the profile, noise from `seed`); state: the state file (default: beside the profile), resumed
+    the profile, noise from `seed`; live: pipeline.scan.live.LiveTrials); state: the state file
+    (default: beside the profile, a live scan's apart), resumed
     when it exists unless restart; write=False: a dry run. The result is written only when it is
     within the profile's tolerance; the state file goes once it is."""
     profile = check_profile(profile)
