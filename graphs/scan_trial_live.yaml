@@ -30,7 +30,7 @@ duration: 5.0         # s: one trial, stimulation and rest
 profile: subjects/subject1.yaml
 
 params:
-  glove_input: glove_simulated.yaml  # glove_lsl.yaml (a data glove over LSL) or glove_simulated.yaml
+  glove_input: subsystems/glove_simulated.yaml   # or subsystems/glove_lsl.yaml (a data glove over LSL)
 
 live:
   overrun: stop       # a frame later than its deadline ends the trial (and the stimulation)
@@ -55,7 +55,7 @@ blocks:
     pulse_width: 350  # µs, constant (paper)
     envelope: ${stimulation.envelope}
   glove:
-    type: subsystems/${glove_input}
+    type: ${glove_input}
     glove: ${glove}
     hand_seed: ${hand_seed}
     hand_grasp: ${grasp}

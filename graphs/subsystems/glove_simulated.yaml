@@ -6,7 +6,7 @@
 #   flexor, extensor (pad currents, mA) ─► hand (hand_model) ─► sampled (glove rate) ─► angles (°)
 #
 # The same ports as subsystems/glove_lsl.yaml, so a live graph runs on either
-# (graphs/scan_trial_live.yaml: --set glove_input=glove_simulated.yaml). The hand follows the
+# (graphs/scan_trial_live.yaml: glove_input, rehabflow scan --live --glove simulated). The hand follows the
 # currents the graph commands, not those the stimulator delivered after its envelope.
 graph: glove_simulated
 rate: 100             # Hz: the glove's rate

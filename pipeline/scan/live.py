@@ -38,7 +38,7 @@ from .trials import REST, Candidate, Measurement, MeasurementLost
 
 LIVE_TRIAL_GRAPH = "graphs/scan_trial_live.yaml"
 #: the glove inputs of the live trial graph (its `glove_input`), by the name `--glove` gives
-GLOVES = {"lsl": "glove_lsl.yaml", "simulated": "glove_simulated.yaml"}
+GLOVES = {"lsl": "subsystems/glove_lsl.yaml", "simulated": "subsystems/glove_simulated.yaml"}
 GLOVE_STREAM = "glove.sensors"            # the glove's own input (glove_lsl.yaml's lsl_in)
 STIMULATOR = "stimulator"
 CHANNEL_OF = {"grasp": 0, "release": 1}   # the array's place in the stimulator's channels (the mux)
