@@ -44,10 +44,14 @@ class EmergencyStop(threading.Event):
 
 
 def terminate_on_sigterm():
-    """From now on SIGTERM raises Terminated in the main thread; returns the handler it replaced
-    (None outside the main thread, where Python cannot set one)."""
+    """From now on SIGTERM raises Terminated in the main thread, and SIGINT KeyboardInterrupt
+    even in a process started with SIGINT ignored (nohup, a script's background job: a run that
+    may drive a stimulator stops on either); returns the SIGTERM handler it replaced (None
+    outside the main thread, where Python cannot set one)."""
     if threading.current_thread() is not threading.main_thread():
         return None
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def handler(signum, frame):
         raise Terminated()

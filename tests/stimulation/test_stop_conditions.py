@@ -111,11 +111,17 @@ def test_an_exception_in_the_run(rehastim2, scratch):
     assert isinstance(run.error, RunFailure) and "failed on purpose" in str(run.error)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_a_signal_to_the_process(rehastim2, signum):
+def ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # as nohup or a script's background job starts it
+
+
+@pytest.mark.parametrize("signum, started", [(signal.SIGINT, None), (signal.SIGTERM, None),
+                                             (signal.SIGINT, ignore_sigint)],
+                         ids=["ctrl-c", "sigterm", "sigint-to-a-process-started-ignoring-it"])
+def test_a_signal_to_the_process(rehastim2, signum, started):
     command = [sys.executable, "-m", "pipeline.cli", "run", str(STIM_LOOP), "--live", "--arm", "--in-process",
                "--duration", "20", "--set", f"port={rehastim2.port}", "-q"]
-    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=started)
     try:
         assert wait_stimulating(rehastim2, timeout=60)
         fault_at = rehastim2.now()
