@@ -8,7 +8,7 @@ Run:  python bench/live_bench.py                     (10 min of each graph: abou
 For each graph — graphs/emg_intent.yaml (2 kHz, 10 ms frames) and bench/engine_20_blocks.yaml
 (20 kHz, 1 ms frames) — the run alternates, in slices of a minute, a live run of the graph in
 this process (pipeline.runtime.Session with LiveOptions(speed=1): frames released when their
-last sample is due, sleeping then spinning the last 60 µs under SCHED_FIFO) and the bare pacing loop (a Python
+last sample is due, sleeping then spinning the last 100 µs under SCHED_FIFO) and the bare pacing loop (a Python
 loop that only sleeps to the same deadlines, nothing else), so that both meet the same load of
 this shared 2-core machine. It prints, per graph, side by side:
 

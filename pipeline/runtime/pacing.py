@@ -13,11 +13,9 @@ here (bench/live_bench.py, a 2-vCPU VM shared with other work, load 5): an ordin
 sleeps to a deadline wakes a median 80–100 µs late and p99 4–15 ms late, whenever another
 process holds the core; spinning on the clock does not help it (a spinning process uses up its
 share and is preempted just before its release: p99 got worse, 14 ms). Under SCHED_FIFO the
-kernel wakes the pacing thread within ~25 µs and nothing ordinary preempts it (a 5 ms sleep
-overshot p50 32, p99 60 µs): sleeping until SPIN = 60 µs before the release and spinning the
-rest makes nearly every frame start within a few µs, while the spin costs 0.6% of a core at
-100 frames/s (100 µs cost 1%, and the few frames whose wake-up the spin misses start tens of
-µs late, far inside any deadline). So:
+kernel wakes the pacing thread within ~25 µs and nothing ordinary preempts it: sleeping until
+SPIN = 100 µs before the release and spinning the rest made every frame start within a few µs
+(p99 3 µs, no overrun at load 5). So:
 - `realtime`: the pacing thread (only it: not the recorder's, not zenoh's, not child processes)
   runs under SCHED_FIFO for the run, sleeps, then spins the last SPIN; refused clearly where the
   system does not allow it;
@@ -44,7 +42,7 @@ import numpy as np
 
 from ..errors import UserError
 
-SPIN = 60e-6               # s: under SCHED_FIFO, spun on the clock before a release (see above)
+SPIN = 100e-6              # s: under SCHED_FIFO, spun on the clock before a release (see above)
 OVERRUN_POLICIES = ("count", "warn", "stop")
 PRIORITIES = ("auto", "realtime", "normal")
 FIFO_PRIORITY = 50         # SCHED_FIFO priority of a pacing thread (1 … 99; above kernel worker defaults)
