@@ -56,7 +56,7 @@ class LiveRun:
     report: object = None
     error: BaseException | None = None
 
-    def join(self, timeout: float = 60.0):
+    def join(self, timeout: float = 300.0):      # (it includes compiling: minutes on a cold cache)
         self.thread.join(timeout)
         assert not self.thread.is_alive(), "the live run did not end"
         return self
@@ -143,6 +143,7 @@ def outside_envelope(pulses, envelope: dict = ENVELOPE, period: float = PERIOD) 
     return wrong
 
 
-def wait_stimulating(emulator, timeout: float = 30.0) -> bool:
-    """Until the emulator delivers pulses with current."""
+def wait_stimulating(emulator, timeout: float = 240.0) -> bool:
+    """Until the emulator delivers pulses with current (the run compiles its kernels first: on a
+    cold cache, in CI, that takes minutes)."""
     return emulator.wait_until(lambda device: any(p.current_ma > 0 for p in device.pulses), timeout)

@@ -123,7 +123,7 @@ def test_a_signal_to_the_process(rehastim2, signum, started):
                "--duration", "20", "--set", f"port={rehastim2.port}", "-q"]
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=started)
     try:
-        assert wait_stimulating(rehastim2, timeout=60)
+        assert wait_stimulating(rehastim2)
         fault_at = rehastim2.now()
         child.send_signal(signum)
         _, err = child.communicate(timeout=30)
@@ -139,7 +139,7 @@ def node_pid(run, node: str) -> int:
 
 def test_a_node_of_the_session_dies(rehastim2):
     run = start_live(TWO_NODES, rehastim2, placement="processes")
-    assert wait_stimulating(rehastim2, timeout=60)
+    assert wait_stimulating(rehastim2)
     fault_at = rehastim2.now()
     os.kill(node_pid(run, "source"), signal.SIGKILL)
     run.join()
@@ -150,7 +150,7 @@ def test_a_node_of_the_session_dies(rehastim2):
 
 def test_stale_inputs_from_a_stopped_node(rehastim2):
     run = start_live(TWO_NODES, rehastim2, placement="processes")
-    assert wait_stimulating(rehastim2, timeout=60)
+    assert wait_stimulating(rehastim2)
     pid = node_pid(run, "source")
     fault_at = rehastim2.now()
     os.kill(pid, signal.SIGSTOP)                  # alive (its token stays), silent
@@ -167,7 +167,7 @@ def test_stale_inputs_from_a_stopped_node(rehastim2):
 def test_the_session_estop_topic(rehastim2):
     from pipeline.transport.observe import send_control
     run = start_live(TWO_NODES, rehastim2, placement="processes")
-    assert wait_stimulating(rehastim2, timeout=60)
+    assert wait_stimulating(rehastim2)
     fault_at = rehastim2.now()
     send_control("estop", run.events.run.session_id, echo=lambda *a, **k: None)
     run.join()
