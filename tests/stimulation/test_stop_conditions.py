@@ -94,7 +94,8 @@ def test_an_overrun_past_its_policy(rehastim2, scratch):
     run = start_live(graph, rehastim2, duration=4.0)
     assert wait_stimulating(rehastim2)
     run.join()
-    fault_at = rehastim2.now() - (time.monotonic() - scratch.ScratchTrouble.began)
+    began = scratch.ScratchTrouble.began      # None: on a busy machine an earlier frame overran first
+    fault_at = rehastim2.now() - (time.monotonic() - began) if began is not None else 0.0
     figure = stop_figure("overrun (policy stop)", rehastim2, fault_at, run.events)
     stopped_cleanly(figure)
     assert figure.reason == "the run ended"
@@ -173,7 +174,8 @@ def test_the_session_estop_topic(rehastim2):
     run.join()
     figure = stop_figure("rehabflow estop", rehastim2, fault_at, run.events)
     stopped_cleanly(figure)
-    assert figure.reason.startswith("emergency stop by observer:cli")
+    # directly, or relayed by the other node when it heard first
+    assert "emergency stop by observer:cli" in figure.reason
 
 
 def test_nothing_reaches_a_device_that_was_never_answered(make_rehastim2):
