@@ -112,8 +112,7 @@ class Counts:
     updates: int = 0                    # updates the device acknowledged
     would_send: int = 0                 # shadow: updates it would have sent
     keep_alives: int = 0
-    hits: int = 0                       # envelope limits hit
-    hits_by: Counter = field(default_factory=Counter)  # (channel, limit) -> hits
+    hits_by: Counter = field(default_factory=Counter)  # (channel, limit) -> envelope limits hit
     last_sent: dict = field(default_factory=dict)     # channel -> (mA, µs, mode) last sent (or would be)
 
 
@@ -271,12 +270,7 @@ class Stimulator:
         settings = self.settings
         init = InitChannelListMode(active_channels=tuple(sorted(settings.channels)), main_code=settings.main_code,
                                    inter_pulse_code=settings.inter_pulse_code)
-        answer = self._request(init)
-        if answer is None:
-            return
-        if not answer.ok:
-            self._stop_now(f"the device refused the channel list: {RESULTS.get(answer.result, answer.result)}",
-                           device_error=True)
+        if not self._acknowledged(init, "the channel list"):
             return
         self.state, self.armed_at = State.ARMED, time.monotonic()
         self.armed_by = "--arm" if self.run.arming == "auto" else "the operator"
@@ -291,7 +285,6 @@ class Stimulator:
         asked_width = dict(zip(settings.channels, command.width))
         currents, widths, hits = envelope.apply(asked_current, asked_width, interval)
         for hit in hits:
-            self.counts.hits += 1
             self.counts.hits_by[(hit.channel, hit.limit)] += 1
             self._emit("limit", sample=command.sample, **hit.as_event())
         modes = dict(zip(settings.channels, command.mode))
@@ -306,14 +299,20 @@ class Stimulator:
             if time.monotonic() - self._last_packet >= settings.keep_alive:
                 self._send_keep_alive()
             return
-        answer = self._request(StartChannelListMode.for_channels(entries))
+        if self._acknowledged(StartChannelListMode.for_channels(entries), "an update"):
+            self.counts.updates += 1
+
+    def _acknowledged(self, command, what: str) -> bool:
+        """Send `command` and wait for its ack; a refusal stops stimulation (a device error),
+        no answer has already stopped it (_request)."""
+        answer = self._request(command)
         if answer is None:
-            return
+            return False
         if not answer.ok:
-            self._stop_now(f"the device refused an update: {RESULTS.get(answer.result, answer.result)}",
+            self._stop_now(f"the device refused {what}: {RESULTS.get(answer.result, answer.result)}",
                            device_error=True)
-            return
-        self.counts.updates += 1
+            return False
+        return True
 
     def _send_keep_alive(self) -> None:
         try:
@@ -394,7 +393,7 @@ class Stimulator:
 
     # ------------------------------------------------------------------ reporting
     def status(self) -> dict:
-        out = {"state": str(self.state), "updates": self.counts.updates, "hits": self.counts.hits,
+        out = {"state": str(self.state), "updates": self.counts.updates, "hits": sum(self.counts.hits_by.values()),
                "limits": limit_counts(self.counts.hits_by), "superseded": self.facts.superseded}
         if self.settings.envelope is not None:
             out["envelope"] = self.settings.envelope.summary()
