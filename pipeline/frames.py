@@ -72,6 +72,11 @@ class Frame(NamedTuple):
         return str(self.data.dtype) if self.data.dtype != np.bool_ else "bool"
 
 
+def code_of(dtype: np.dtype) -> int:
+    """The header's dtype code of a numpy dtype."""
+    return _CODE_OF[np.dtype(dtype)]
+
+
 def encode(seq: int, first: int, rate: float, data: np.ndarray, flags: int = 0) -> bytes:
     """Header + raw samples; `data` is (count, width) (a 1-D array is one column)."""
     data = np.asarray(data)

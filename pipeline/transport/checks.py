@@ -3,7 +3,9 @@ logged (not every one), ignored — never a crash. `checked_frame` is the check 
 frame against the input that receives it; the control protocol rejects its own bad messages."""
 from __future__ import annotations
 
-from ..frames import FLAG_LAST, FrameError, decode
+import numpy as np
+
+from ..frames import FLAG_LAST, FORMAT_VERSION, HEADER, HEADER_SIZE, MAGIC, Frame, FrameError, code_of, decode
 from . import keys
 
 LOGGED_FIRST = 10          # rejections logged one by one; after them, every LOG_EVERY-th
@@ -61,3 +63,36 @@ def checked_frame(plan, inp, payload: bytes, attachment: bytes | None, rejection
                f"{frame.first + frame.count - 1}; that window holds {first}…{first + rows - 1}")
         return None
     return frame
+
+
+class EntryCheck:
+    """The check of a collected signal's frames inside tap bundles, made once per input: a
+    frame whose header is exactly what its window needs is taken as it is (a header compare,
+    no copy); any other is checked by `checked_frame`, which names what is wrong (or accepts a
+    shortened last frame)."""
+
+    def __init__(self, plan, inp, rows: dict):
+        """rows: (window, ratio) -> (first, rows) of the windows seen lately, shared by the
+        inputs (the window_rows of a window, worked out once for all its signals)."""
+        self.plan, self.inp, self.rows = plan, inp, rows
+        self.expected = (MAGIC, FORMAT_VERSION, inp.port.width, float(inp.rate), code_of(inp.dtype))
+        self.itemsize = inp.dtype.itemsize * inp.port.width
+
+    def frame(self, buffer, offset: int, length: int, attachment, rejections) -> Frame | None:
+        """The frame at buffer[offset:offset + length], or None (rejected)."""
+        inp = self.inp
+        if length >= HEADER_SIZE:
+            magic, version, flags, seq, first, count, width, rate, code = HEADER.unpack_from(buffer, offset)
+            if (magic, version, width, rate, code) == self.expected and inp.last_seq < seq < len(self.plan.windows) \
+                    and (first, count) == self._window_rows(seq) \
+                    and length == HEADER_SIZE + count * self.itemsize and attachment == inp.attachment:
+                data = np.frombuffer(buffer, inp.dtype, count * width, offset + HEADER_SIZE).reshape(count, width)
+                return Frame(seq, first, rate, data, flags)
+        return checked_frame(self.plan, inp, memoryview(buffer)[offset:offset + length], attachment, rejections)
+
+    def _window_rows(self, window: int) -> tuple[int, int]:
+        key = (window, self.inp.ratio)
+        found = self.rows.get(key)
+        if found is None:
+            found = self.rows[key] = self.plan.window_rows(window, self.inp.ratio)
+        return found

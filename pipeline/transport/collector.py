@@ -1,9 +1,11 @@
 """The launcher's member of a session: it collects the signals asked for, records them, and
 assembles the run's results.
 
-It subscribes to each collected signal as the observer 'run' that every node waits for (so
-nothing is published before it listens) and gives credit to (so nodes never outrun it: a
-recorded edge is never dropped). Frames are recorded as their bytes arrived, except where a
+It is the observer 'run' that every node waits for (so nothing is published before it
+listens) and gives credit to (so nodes never outrun it: a recorded edge is never dropped). It
+says on its `taps` queryable which signals it collects; each node sends their frames of a
+window in one tap bundle (pipeline/transport/bundle.py), which it takes apart here: the frames
+are checked, recorded and handed to the listeners one window of a node at a time. Frames are recorded as their bytes arrived, except where a
 stop cuts them: while a node that can stop the session (a stopper) has not got past a window,
 frames of that window are held back; once it has, they are written whole, or cut at the stop
 sample. A parameter tuned while the session runs (`rehabflow set`) reaches it as its node's
@@ -19,10 +21,11 @@ import numpy as np
 
 from ..changes import ParamChange
 from ..compiler import Port
-from ..frames import FLAG_LAST, FrameError, decode, devices_key, encode, signal_key, timing_key
+from ..frames import FLAG_LAST, FrameError, decode, devices_key, encode, timing_key
 from ..runtime import ticks
 from . import keys
-from .checks import checked_frame
+from .bundle import BundleError, bundle_key, decode_bundle
+from .checks import EntryCheck
 from .control import Stop
 from .event_loop import Tag
 from .membership import MemberState
@@ -67,8 +70,15 @@ class Collector(Participant):
             port = Port(sig, width, dtype, model.ratio(sig[0]), frame_var="", counter=-1)  # no kernel here
             self.inputs.append(InputPort(port, index, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
                                          np.dtype(dtype), keys.attachment(session_id, producer)))
-            self.connection.subscribe(signal_key(session_id, *sig),
-                                      lambda sample, index=index: self.loop.inbox.put(_frame_message(index, sample)))
+        self._window_rows: dict = {}       # the windows of the bundle being taken in (EntryCheck)
+        self._input_of = {inp.name: (inp, EntryCheck(self.plan, inp, self._window_rows)) for inp in self.inputs}
+        for node in sorted({inp.producer for inp in self.inputs}):
+            self.connection.subscribe(bundle_key(session_id, node),
+                                      lambda sample, node=node: self.loop.inbox.put(_bundle_message(node, sample)))
+        taps = json.dumps({"signals": [inp.name for inp in self.inputs]}).encode()
+        self.connection.keep(self.connection.zenoh_session.declare_queryable(
+            keys.service_key(session_id, self.kind, self.name, "taps"),
+            lambda query: query.reply(query.key_expr, taps)))
         if self.plan.live.live and self.timing_listeners:
             for tag, key in ((Tag.TIMING, timing_key(session_id, "*")), (Tag.DEVICES, devices_key(session_id, "*"))):
                 self.connection.subscribe(key, lambda sample, tag=tag: self.loop.inbox.put(
@@ -79,8 +89,8 @@ class Collector(Participant):
 
     # ------------------------------------------------------------------ frames
     def handle(self, message) -> None:
-        if message[0] is Tag.FRAME:
-            self._on_frame(message[1], message[2], message[3])
+        if message[0] is Tag.BUNDLE:
+            self._on_bundle(message[1], message[2], message[3])
         elif message[0] is Tag.TIMING:
             self._on_timing(message[1], message[2])
         elif message[0] is Tag.DEVICES:
@@ -107,11 +117,59 @@ class Collector(Participant):
         except ValueError:
             self.rejections.reject(f"devices' state on {key} is not JSON: {payload[:60]!r}")
 
-    def _on_frame(self, index, payload, attachment) -> None:
-        inp = self.inputs[index]
-        frame = checked_frame(self.plan, inp, payload, attachment, self.rejections)
-        if frame is None:
+    def _on_bundle(self, node: str, payload: bytes, attachment: bytes | None) -> None:
+        """A node's tap bundle: each collected frame in it taken in, then the bundle's windows
+        handed to the listeners in one batch."""
+        try:
+            _, entries = decode_bundle(payload)
+        except BundleError as exc:
+            self.rejections.reject(f"a malformed tap bundle from node '{node}': {exc}")
             return
+        self._window_rows.clear()
+        pieces: dict = {}           # signal -> frames taken in, in window order
+        reached: Counter = Counter()    # window -> inputs that reached it with this bundle
+        for name, spans in entries:
+            found = self._input_of.get(name)
+            if found is None:
+                continue            # collected by another observer
+            inp, check = found
+            taken = []
+            for offset, length in spans:
+                frame = check.frame(payload, offset, length, attachment, self.rejections)
+                if frame is not None:
+                    self._on_frame(inp, frame, payload, offset, length, reached)
+                    taken.append(frame)
+            if taken:
+                pieces[inp.port.signal] = taken
+        if reached:
+            self._advance(reached)
+        if pieces and self.listeners:
+            self._hand_out(pieces)
+
+    def _hand_out(self, pieces: dict) -> None:
+        """The frames of a bundle to the listeners, each signal's windows joined (frame by frame
+        if one was rejected or lost in between)."""
+        windows = self.plan.windows
+        if any(frames[-1].seq - frames[0].seq != len(frames) - 1 for frames in pieces.values()):
+            for sig, frames in pieces.items():
+                for frame in frames:
+                    k0, n = windows[frame.seq]
+                    for listener in self.listeners:
+                        listener.frame(k0, n, {sig: (frame.first, frame.data)})
+            return
+        first_window = min(frames[0].seq for frames in pieces.values())
+        last_window = max(frames[-1].seq for frames in pieces.values())
+        k0 = windows[first_window][0]
+        end = windows[last_window][0] + windows[last_window][1]
+        batch = {sig: (frames[0].first, frames[0].data if len(frames) == 1 else
+                       np.concatenate([frame.data for frame in frames]))
+                 for sig, frames in pieces.items()}
+        for listener in self.listeners:
+            listener.frame(k0, end - k0, batch)
+
+    def _on_frame(self, inp, frame, payload: bytes, offset: int, length: int, reached: Counter) -> None:
+        """One collected frame (checked) of a bundle: kept, recorded, counted in `reached`
+        (with the windows before it lost in a gap)."""
         if frame.seq != inp.last_seq + 1:
             self.gaps += frame.seq - inp.last_seq - 1
             self.journal.note(f"gap on {inp.name}: windows {inp.last_seq + 1}…{frame.seq - 1} lost")
@@ -120,19 +178,16 @@ class Collector(Participant):
                                                           f"{inp.last_seq + 1}…{frame.seq - 1})")
         previous, inp.last_seq = inp.last_seq, frame.seq
         self.frames[inp.port.signal].append(frame)
-        k0, n = self.plan.windows[frame.seq] if frame.seq < len(self.plan.windows) else (0, 0)
-        for listener in self.listeners:
-            listener.frame(k0, n, {inp.port.signal: (frame.first, frame.data)})
         if self.recorder is not None:
-            self._record(inp, frame, payload)
-        self._advance(previous, frame.seq)
+            self._record(inp, frame, payload[offset:offset + length])
+        for window in range(previous + 1, frame.seq + 1):
+            reached[window] += 1
 
-    def _advance(self, previous: int, seq: int) -> None:
-        """An input went from window `previous` to `seq` (the windows between lost in a gap):
-        the windows every input has reached are complete. Counted per window, so that a frame
-        costs the same however many signals are collected."""
-        for window in range(previous + 1, seq + 1):
-            self._reached[window] += 1
+    def _advance(self, reached: Counter) -> None:
+        """Inputs reached these windows (received, or lost in a gap): the windows every input
+        has reached are complete. Counted per window, so that a frame costs the same however
+        many signals are collected."""
+        self._reached.update(reached)
         done = self.control.completed
         while self._reached.get(done, 0) == len(self.inputs):
             del self._reached[done]
@@ -268,7 +323,7 @@ class Collector(Participant):
             member = self.membership.members[("node", inp.producer)]
             if member.state != MemberState.FINISHED:
                 continue
-            sent = member.info.get("published", {}).get(inp.name)
+            sent = member.info.get("bundled", {}).get(inp.name)
             if sent is not None and len(self.frames[inp.port.signal]) < sent:
                 return False
         return True
@@ -312,6 +367,6 @@ class Collector(Participant):
         return out
 
 
-def _frame_message(index: int, sample) -> tuple:
+def _bundle_message(node: str, sample) -> tuple:
     attachment = sample.attachment
-    return (Tag.FRAME, index, sample.payload.to_bytes(), attachment.to_bytes() if attachment is not None else None)
+    return (Tag.BUNDLE, node, sample.payload.to_bytes(), attachment.to_bytes() if attachment is not None else None)

@@ -26,7 +26,7 @@ LONGEST_SLEEP = 0.1      # s: a wait wakes at least this often (to check its dea
 class Tag(Enum):
     """What a message in the inbox is; the message is a tuple of its tag and its fields."""
 
-    FRAME = auto()         # (FRAME, input index, payload, attachment or None): a collected frame
+    BUNDLE = auto()        # (BUNDLE, node, payload, attachment or None): a node's tap bundle (collector)
     PROGRESS = auto()      # (PROGRESS, key, payload): windows a member completed
     EVENT = auto()         # (EVENT, key, payload): a member's JSON event
     CONTROL = auto()       # (CONTROL, key, payload): stop or start

@@ -24,8 +24,10 @@ Per window of the schedule (pipeline.transport.plan: its index, its first base-r
    that arrives after its window is counted late and dropped;
 5. runs the kernel for the window;
 6. publishes the window's frames of every output another node reads, and of any other output
-   while someone subscribes to it (a tap); the flags of its inputs (held, zeros, gap) carry
-   over to its outputs, FLAG_LAST marks the last window;
+   while someone subscribes to it (a tap); the frames of the outputs an observer it waits for
+   collects go in one tap bundle of the window (pipeline/transport/bundle.py: asked for once,
+   before the run); the flags of its inputs (held, zeros, gap) carry over to its outputs,
+   FLAG_LAST marks the last window;
 7. publishes ahead: a delay of at least a frame feeding another node knows its next window from
    its state, so its frame for the next window goes out right after this one (and window 0's
    before the run). That is what lets feedback cross nodes without the transport adding delay.
@@ -59,10 +61,12 @@ from ..runtime import Node, RunFailure, ticks
 from ..runtime.lab import LabModel
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
+from .bundle import bundle_key, encode_bundle, entry_prefix
 from .checks import checked_frame
 from .control import Stop
 from .event_loop import Tag
 from .membership import MemberState, Refused
+from .observe import json_replies
 from .participant import Participant
 from .ports import InputPort, OutputPort
 from .timing import NodeTiming
@@ -70,6 +74,11 @@ from .tuning import TuningService
 
 CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
 MISSING_NOTE_EVERY = 1.0      # s: how often a live node says an input was missing at its deadline
+TAPS_TIMEOUT = 5.0            # s: how long an observer that joined may take to say what it collects
+#: a tap bundle holds the windows of up to this much sample-clock time (and a simulation sends
+#: it before it waits for anything): fewer, larger messages for the observers; a live view or
+#: recording gets its frames this much later
+BUNDLE_SECONDS = 0.05
 
 
 @dataclass
@@ -117,6 +126,10 @@ class NodeRunner(Participant):
         self._inputs_fresh_at: float | None = None   # live: when every input last came by its deadline
         self._credit_limit = plan.credit      # windows below it need no credit check
         self._ahead_ports = []
+        self._bundle_publisher = None     # its tap bundles' (_ask_for_taps), if an observer collects any
+        self._bundled: list = []          # the outputs in its tap bundles
+        self._bundle_first: int | None = None     # the first window of the bundle held, if any
+        self._bundle_windows = 1          # windows a bundle holds at most (_ask_for_taps)
         self.timing: NodeTiming | None = None     # a live run's frame timing (declare())
 
     # ---------------------------------------------------------------------- set-up
@@ -196,6 +209,7 @@ class NodeRunner(Participant):
             self.connection.publish_event("ready", pid=os.getpid(), compile_seconds=self.node.kernel.seconds,
                                           cached=self.node.kernel.cached)
             self.wait_for_members()
+            self._ask_for_taps()
             self._check_routes()
             self.state = "running"
             try:
@@ -215,6 +229,7 @@ class NodeRunner(Participant):
             finally:
                 if self.timing is not None:
                     self.timing.flush()
+                self._send_bundle()           # the windows computed, however the loop ended
         except Refused as exc:
             outcome = Stop("refused", 1, exc.render())
             self.state = "refused"
@@ -235,6 +250,8 @@ class NodeRunner(Participant):
             timing = {"timing": self.timing.summary()} if self.timing is not None else {}
             self.control.publish_finished(state=outcome.state, sample=self.end_sample, counters=self._counters(),
                                           published={output.name: output.published for output in self.outputs},
+                                          bundled={output.name: output.bundled for output in self.outputs
+                                                   if output.bundle_prefix is not None},
                                           **timing)
         self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
         self.close()
@@ -366,10 +383,43 @@ class NodeRunner(Participant):
                 self._publish_ahead(window + 1)
             control.flush_progress(at_least=progress_every)
 
+    def _ask_for_taps(self) -> None:
+        """Ask every observer this node waits for which of its signals it collects: their frames
+        go out in one tap bundle per window. An observer that joined has answered: its `taps`
+        queryable is declared before its liveliness token."""
+        wanted = set()
+        for (kind, name) in self.membership.members:
+            if kind != "observer":
+                continue
+            key = keys.service_key(self.session_id, kind, name, "taps")
+            replies = json_replies(self.connection.zenoh_session, key, timeout=TAPS_TIMEOUT)
+            if not replies:
+                raise _Failed(f"node '{self.name}': observer '{name}' did not say which signals it collects "
+                              f"(no answer on {key} within {TAPS_TIMEOUT:g} s)")
+            for body in replies:
+                wanted.update(str(signal) for signal in body.get("signals", ()))
+        bundled = [output for output in self.outputs if output.name in wanted]
+        if not bundled:
+            return
+        for output in bundled:
+            output.bundle_prefix = entry_prefix(output.name)
+        self._bundled = bundled
+        # (a quarter of the credit at most: a held bundle never keeps the observer from giving it)
+        self._bundle_windows = max(1, min(self.plan.credit // 4,
+                                          int(BUNDLE_SECONDS * self.plan.model.base_rate / self.plan.frame)))
+        self._bundle_publisher = self.connection.declare_publisher(
+            bundle_key(self.session_id, self.name), congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE, express=self.plan.live.live)
+
     def _check_routes(self) -> None:
         """Every member is there, so every subscriber is known: read the matching state now
-        (listener callbacks may trail) and make sure each signal another node reads has a route."""
+        (listener callbacks may trail) and make sure each signal another node reads has a route,
+        and the tap bundle too."""
         end = time.monotonic() + 5.0
+        while self._bundle_publisher is not None and not self._bundle_publisher.matching_status.matching:
+            if time.monotonic() > end:
+                raise _Failed(f"node '{self.name}': no route to the observers of its tap bundle although they joined")
+            self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
         for output in self.outputs:
             output.matched[0] = output.publisher.matching_status.matching
             while output.consumed and not output.matched[0]:
@@ -394,6 +444,7 @@ class NodeRunner(Participant):
                                      default=1 << 62)
             return window < self._credit_limit
         if not has_credit():
+            self._send_bundle()
             self.loop.wait_until(has_credit)
 
     # ------------------------------------------------------------------- inputs
@@ -430,6 +481,8 @@ class NodeRunner(Participant):
             if frame is None or frame.count < ticks(start, length, inp.ratio):
                 if frame is None and ticks(start, length, inp.ratio) == 0:
                     continue              # nothing to wait for (its empty frame, if late, is dropped)
+                if deadline is None:
+                    self._send_bundle()
                 self.loop.wait_until(lambda: self._ready(window, start), deadline)
                 self.loop.waiting_for = None
                 break
@@ -501,16 +554,42 @@ class NodeRunner(Participant):
     def _publish(self, window: int, start: int, flags: int) -> None:
         output_frame, attachment = self.node.output_frame, self._attachment
         sent = 0
+        if self._bundled and self._bundle_first is None:
+            self._bundle_first = window
         for output in self.outputs:
-            if output.ahead or not (output.consumed or output.matched[0]):
+            bundled = output.bundle_prefix is not None
+            if output.ahead:            # sent a window ahead (_publish_ahead)
+                if bundled and window in output.sent_ahead:
+                    output.held.append(output.sent_ahead.pop(window))
+                continue
+            to_topic = output.consumed or output.matched[0]
+            if not (to_topic or bundled):
                 continue
             ratio = output.port.ratio
             first = start if ratio == 1 else -(-start // ratio)
-            output.publisher.put(encode(window, first, output.rate, output_frame(output.port), flags),
-                                 attachment=attachment)
-            output.published += 1
-            sent += 1
+            payload = encode(window, first, output.rate, output_frame(output.port), flags)
+            if to_topic:
+                output.publisher.put(payload, attachment=attachment)
+                output.published += 1
+                sent += 1
+            if bundled:
+                output.held.append(payload)
+        if self._bundled and (flags & FLAG_LAST or window + 1 - self._bundle_first >= self._bundle_windows):
+            self._send_bundle()
         self.counters.frames_out += sent
+
+    def _send_bundle(self) -> None:
+        """The tap bundle held so far, to the observers (before a simulation waits for anything:
+        an observer may need its frames to give the credit waited for)."""
+        if self._bundle_first is None:
+            return
+        entries = [(output.bundle_prefix, output.held) for output in self._bundled if output.held]
+        if entries:
+            self._bundle_publisher.put(encode_bundle(self._bundle_first, entries), attachment=self._attachment)
+        for output in self._bundled:
+            output.bundled += len(output.held)
+            output.held = []
+        self._bundle_first = None
 
     def _publish_ahead(self, window: int) -> None:
         stop_at = self.control.stop_at
@@ -519,14 +598,19 @@ class NodeRunner(Participant):
         if stop_at is not None and self.plan.windows[window][0] >= stop_at:
             return
         for port, output in self._ahead_ports:
-            if not (output.consumed or output.matched[0]):
+            to_topic, bundled = output.consumed or output.matched[0], output.bundle_prefix is not None
+            if not (to_topic or bundled):
                 continue
             first, rows = self.plan.window_rows(window, port.ratio)
             data = self.node.ahead_frame(port, rows)
             last = FLAG_LAST if window == len(self.plan.windows) - 1 else 0
-            output.publisher.put(encode(window, first, output.rate, data, last), attachment=self._attachment)
-            output.published += 1
-            self.counters.frames_out += 1
+            payload = encode(window, first, output.rate, data, last)
+            if bundled:
+                output.sent_ahead[window] = payload
+            if to_topic:
+                output.publisher.put(payload, attachment=self._attachment)
+                output.published += 1
+                self.counters.frames_out += 1
 
     # ------------------------------------------------------------------- health
     def on_lost(self, member) -> None:
@@ -566,6 +650,7 @@ class NodeRunner(Participant):
                                                        "width": model.blocks[sig[0]].out_widths[sig[1]],
                                                        "dtype": model.blocks[sig[0]].out_dtypes[sig[1]]}
                                 for sig in self.plan.node_signals(self.name)},
+                    "bundled": [output.name for output in self.outputs if output.bundle_prefix is not None],
                     "events": self.journal.events[-20:]})
         if self.timing is not None:
             out["timing"] = self.timing.summary()

@@ -41,4 +41,11 @@ class OutputPort:
     ahead: bool               # a delay's output sent a window ahead
     matched: list             # [bool]: someone subscribes, kept current by a matching listener
     consumed: bool            # another node reads it
-    published: int = 0
+    published: int = 0        # frames sent on its own topic
+    #: collected by an observer: its entry's start in the node's tap bundle (bundle.entry_prefix)
+    bundle_prefix: bytes | None = None
+    bundled: int = 0          # frames sent in tap bundles
+    held: list = field(default_factory=list)     # its frames for the next tap bundle
+    #: a delay's output sent ahead and bundled: window -> the bytes sent ahead, until that
+    #: window's bundle goes out (the same bytes, not computed twice)
+    sent_ahead: dict = field(default_factory=dict)

@@ -185,6 +185,7 @@ def test_a_stopping_nodes_progress_handled_before_its_stop_still_cuts_the_record
     be handled before the stop. Delivered in that order here: window 9 is still cut at 78."""
     from pipeline.frames import encode
     from pipeline.transport import keys
+    from pipeline.transport.bundle import encode_bundle, entry_prefix
     from pipeline.transport.collector import Collector
     from pipeline.transport.event_loop import Tag
     from pipeline.transport.participant import Participant
@@ -204,7 +205,9 @@ def test_a_stopping_nodes_progress_handled_before_its_stop_still_cuts_the_record
         def frame_of_work(window):
             start, length = plan.windows[window]
             data = np.arange(start, start + length, dtype=x.dtype).reshape(-1, 1)
-            return (Tag.FRAME, 0, encode(window, start, x.rate, data), keys.attachment(plan.session, "work"))
+            frame = encode(window, start, x.rate, data)
+            return (Tag.BUNDLE, "work", encode_bundle(window, [(entry_prefix("x.out"), [frame])]),
+                    keys.attachment(plan.session, "work"))
         # what 'watch' sends when its kernel stops at sample 78 in window 9 (NodeRunner._loop, .run)
         watch.control.completed = 10
         watch.control.stop_session(78, "stop_simulation", "a stop_simulation block in node 'watch'")
