@@ -3,8 +3,8 @@ kernels' thread.
 
 The thread that runs the kernels only copies a batch and puts it in the mailbox (a few µs); the
 viewer's thread waits GATHER_SECONDS after a batch arrives and logs everything that came
-meanwhile in one piece per signal (a run over zenoh hands each signal's frame over on its own:
-16 signals at 100 frames/s are 1,600 batches a second). The mailbox holds at most
+meanwhile in one piece per signal (a run over zenoh hands over a node's tap bundle, 50 ms, at a
+time). The mailbox holds at most
 `PENDING_ROWS` rows; when the viewer falls behind and it is full:
 
 - in a run paced by the wall clock (live, `--speed`), the batch is dropped for the viewer —
@@ -23,9 +23,11 @@ import numpy as np
 #: rows waiting to be logged, at most (all signals together): ~30 s of 16 signals at 2 kHz, 8 MB
 PENDING_ROWS = 1_000_000
 #: after a batch arrives, the thread waits this long (wall clock) and logs it together with the
-#: batches that came meanwhile: a send costs ~0.5 ms however few rows it has, so a run is logged
-#: in few, large pieces and the thread holds the GIL less often; a live view lags by this much more
-GATHER_SECONDS = 0.1
+#: batches that came meanwhile: a send costs ~0.35 ms however few rows it has (rerun's own
+#: column conversion: 16 signals sent 10 times a second were 5% of a core), so a run is logged
+#: in few, large pieces and the thread holds the GIL less often; a live view is drawn 4 times a
+#: second and lags by this much more
+GATHER_SECONDS = 0.25
 
 
 class LoggingThread:
