@@ -8,8 +8,11 @@ costs to start and in memory.
    - as fast as possible: throughput (× real time) of each, their ratio (median of repeats,
      interleaved); and rerun's own ceiling: how many scalars a FileSink takes per second,
      against how many the run makes;
-   - paced (`--speed 1`): the CPU the process used (all threads: kernels, the viewer's thread,
-     rerun's own) over the wall time, with and without; the difference in % of one core.
+   - live, as a user types it (`rehabflow run bench/view_16_signals.yaml --live`, with and
+     without `--rrd`; over zenoh, a process for the node and the launcher's collector): the CPU
+     of every process of the run (all threads: kernels, zenoh's, the viewer's, rerun's own)
+     while it runs, read from /proc between two instants after the start-up; the difference in
+     % of one core.
 2. `view` of a long recording: a session of `--hours` at 2 kHz with 16 signals is recorded
    once (as fast as possible), then converted in a fresh process as `rehabflow view --web`
    does (a loopback gRPC server sink) and as `--rrd` does (a file): the time from the start of
@@ -17,7 +20,7 @@ costs to start and in memory.
    draws first; the viewer's own start-up is not included),
    the whole conversion, and the process's peak memory (ru_maxrss).
 
-Prints the figures beside the targets: paced overhead < 5% of one core; as fast as possible
+Prints the figures beside the targets: live overhead < 5% of one core; as fast as possible
 with viewing ≥ 25% of without; first picture < 5 s; memory < 1 GB.
 """
 import argparse
@@ -88,15 +91,52 @@ def sink_rate(folder: Path) -> float:
     return 64 * rows / (time.perf_counter() - start)
 
 
+#: s: the live runs' start-up (zenoh, the node's process, its kernel from the cache) is over by then
+SETTLED = 10.0
+
+
+def tree_cpu(root: int) -> float:
+    """CPU seconds (user + system) used so far by process `root` and every descendant alive."""
+    tick = os.sysconf("SC_CLK_TCK")
+    parent_of, used = {}, {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parent_of[int(entry)] = int(fields[1])
+        used[int(entry)] = (int(fields[11]) + int(fields[12])) / tick
+    total, members = 0.0, {root}
+    for pid in sorted(parent_of):       # children after their parents: pids grow
+        if pid == root or parent_of[pid] in members:
+            members.add(pid)
+            total += used[pid]
+    return total
+
+
+def live_cpu(seconds: float, rrd: Path | None) -> float:
+    """% of one core the whole `rehabflow run --live` uses during `seconds` of its run."""
+    argv = [sys.executable, "-m", "pipeline.cli", "run", str(GRAPH), "--live", "--duration",
+            str(seconds + SETTLED + 3.0), "-q"] + (["--rrd", str(rrd)] if rrd else [])
+    child = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(SETTLED)
+    cpu0, t0 = tree_cpu(child.pid), time.perf_counter()
+    time.sleep(seconds)
+    used = tree_cpu(child.pid) - cpu0
+    wall = time.perf_counter() - t0
+    if child.wait() != 0:
+        raise SystemExit(child.stderr.read().decode())
+    return 100.0 * used / wall
+
+
 def paced(seconds: float, folder: Path) -> dict:
-    out = {}
-    for label, view in (("plain", None), ("viewed", Targets(rrd=folder / "paced.rrd"))):
-        cpu0, t0 = time.process_time(), time.perf_counter()
-        report = run(GRAPH, duration=seconds, speed=1.0, view=view)
-        wall = time.perf_counter() - t0
-        out[label] = 100.0 * (time.process_time() - cpu0) / wall
-        if report.viewer:
-            out["dropped"] = report.viewer.dropped
+    out = {"plain": [], "viewed": []}
+    for i in range(2):                  # interleaved: the machine is shared
+        out["plain"].append(live_cpu(seconds, None))
+        out["viewed"].append(live_cpu(seconds, folder / f"live-{i}.rrd"))
+    out = {label: statistics.median(values) for label, values in out.items()}
     out["overhead"] = out["viewed"] - out["plain"]
     return out
 
@@ -121,7 +161,7 @@ def view_long(path: Path, how: str, folder: Path) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="sample-clock length of the fast runs")
-    parser.add_argument("--paced", type=float, default=20.0, help="wall seconds of the paced runs")
+    parser.add_argument("--paced", type=float, default=20.0, help="wall seconds measured of each live run")
     parser.add_argument("--hours", type=float, default=1.0, help="length of the long recording")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
@@ -137,8 +177,9 @@ def main():
         print(f"  rerun's file sink alone takes {sink / 1e6:.1f} M scalars/s; the run makes {made / 1e6:.1f} M/s: "
               f"viewing everything can reach at most {100 * sink / (sink + made):.0f}% of the run's speed", flush=True)
         p = paced(args.paced, folder)
-        print(f"paced --speed 1 ({args.paced:g} s): CPU {p['plain']:.1f}% of a core without, {p['viewed']:.1f}% "
-              f"with --rrd: +{p['overhead']:.1f} points (batches dropped: {p.get('dropped', 0)})", flush=True)
+        print(f"live, `rehabflow run --live` ({args.paced:g} s measured, median of 2): CPU of all its processes "
+              f"{p['plain']:.1f}% of a core without, {p['viewed']:.1f}% with --rrd: +{p['overhead']:.1f} points",
+              flush=True)
         path = long_recording(args.hours, folder)
         served = view_long(path, "serve", folder)
         saved = view_long(path, "rrd", folder)
@@ -149,7 +190,7 @@ def main():
     print()
     print("| target | measured | |")
     print("| --- | --- | --- |")
-    rows = [("paced overhead < 5% of one core", f"+{p['overhead']:.1f} points", p["overhead"] < 5),
+    rows = [("live overhead < 5% of one core", f"+{p['overhead']:.1f} points", p["overhead"] < 5),
             ("as fast as possible with viewing ≥ 25% of without", f"{100 * f['ratio']:.0f}%", f["ratio"] >= 0.25),
             ("view of 1 h: first picture < 5 s", f"{served['first']:.2f} s (web) / {saved['first']:.2f} s (rrd)",
              max(served["first"], saved["first"]) < 5),
