@@ -36,6 +36,8 @@ class FrameLogger:
         self.thresholds = [(threshold_entity(p.title), p.threshold) for p in layout.panels
                            if p.threshold is not None and p.kind in ("lines", "points")]
         self._last: dict = {}                 # signal -> its last row seen (for onsets and changes)
+        self._scalars_descriptor = rr.Scalars.descriptor_scalars()
+        self._offsets: dict = {}              # (rows, width) -> a Scalars column's offsets
         self._first_time: float | None = None
 
     # -- static styles, once --
@@ -126,7 +128,19 @@ class FrameLogger:
     def _send(self, path: str, times, rows) -> None:
         rr = self.rr
         self.stream.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=_ns(times))],
-                                 columns=rr.Scalars.columns(scalars=np.asarray(rows, np.float64)))
+                                 columns=[self._scalars(rows)])
+
+    def _scalars(self, rows):
+        """rows (n, width) as a Scalars column of n rows of `width` series each: the column
+        made directly, with offsets made once per shape (what rr.Scalars.columns does in
+        general costs 0.1 ms a call more, ~40% of a small send)."""
+        rr = self.rr
+        rows = np.asarray(rows, np.float64).reshape(len(rows), -1)
+        shape = rows.shape
+        offsets = self._offsets.get(shape)
+        if offsets is None:
+            offsets = self._offsets[shape] = np.arange(0, shape[0] * shape[1] + 1, shape[1], dtype=np.int32)
+        return rr.ComponentColumn(self._scalars_descriptor, rr.components.ScalarBatch(rows.ravel()), offsets=offsets)
 
     def _send_trials(self, name: str, times: np.ndarray, rows: np.ndarray) -> None:
         """Cut at trial boundaries: trial n (from 1) covers [(n − 1)·T, n·T) s."""
@@ -140,7 +154,7 @@ class FrameLogger:
                 trial_entity(name, n),
                 indexes=[rr.TimeColumn(TIMELINE, duration=_ns(times[part])),
                          rr.TimeColumn(TRIAL_TIMELINE, duration=_ns(since))],
-                columns=rr.Scalars.columns(scalars=np.asarray(rows[part], np.float64)))
+                columns=[self._scalars(rows[part])])
 
 
 def _ns(seconds) -> np.ndarray:
