@@ -153,7 +153,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
             frame_option=frame, threads=where == "threads", live=options, listeners=others,
-            controls=run_context)
+            controls=run_context, keep=bool(save or taps))
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
     report.saved, report.recorder, report.viewer = saved, recorder, viewer

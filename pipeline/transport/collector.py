@@ -43,15 +43,20 @@ class Collector(Participant):
     kind = "observer"
     paces = False         # it only collects: no need for the live go
 
-    def __init__(self, plan: RunPlan, taps, recorder=None, listeners=(), **options):
+    def __init__(self, plan: RunPlan, taps, recorder=None, listeners=(), keep: bool = True, **options):
+        """keep: hold every collected frame for the run's result (`signals`); without it the
+        frames go to the recorder and the listeners only, so that a long session viewed live
+        does not grow in memory."""
         super().__init__(plan, OBSERVER, **options)
         self.taps = list(taps)
+        self.keep = keep
         self.recorder = recorder
         self.listeners = list(listeners)      # runtime Listeners: each frame as it comes in
         #: who hears of a live run's frame timing and devices (the recorder, a display)
         self.timing_listeners = ([recorder] if recorder is not None else []) + list(listeners)
         self.devices: dict = {}           # node -> its devices' state last heard
-        self.frames = {sig: [] for sig in self.taps}           # seq order
+        self.frames = {sig: [] for sig in self.taps}           # seq order (if kept)
+        self.received: Counter = Counter()                     # signal -> frames received
         self.inputs: list[InputPort] = []
         self.gaps = 0
         self._reached: Counter = Counter()     # window -> inputs that reached it (received, or lost in a gap)
@@ -177,7 +182,9 @@ class Collector(Participant):
                 self.control.stop_session(None, "failed", f"frames of {inp.name} were lost (windows "
                                                           f"{inp.last_seq + 1}…{frame.seq - 1})")
         previous, inp.last_seq = inp.last_seq, frame.seq
-        self.frames[inp.port.signal].append(frame)
+        self.received[inp.port.signal] += 1
+        if self.keep:
+            self.frames[inp.port.signal].append(frame)
         if self.recorder is not None:
             self._record(inp, frame, payload[offset:offset + length])
         for window in range(previous + 1, frame.seq + 1):
@@ -324,7 +331,7 @@ class Collector(Participant):
             if member.state != MemberState.FINISHED:
                 continue
             sent = member.info.get("bundled", {}).get(inp.name)
-            if sent is not None and len(self.frames[inp.port.signal]) < sent:
+            if sent is not None and self.received[inp.port.signal] < sent:
                 return False
         return True
 
@@ -336,9 +343,10 @@ class Collector(Participant):
                 if member.state == MemberState.FINISHED]
         end = min(ends) if ends else 0
         for inp in self.inputs:        # and no further than what arrived
-            frames = self.frames[inp.port.signal]
-            start, length = self.plan.windows[frames[-1].seq] if frames else (0, 0)
-            end = min(end, start + length) if frames else 0
+            if inp.last_seq < 0:
+                return 0
+            start, length = self.plan.windows[inp.last_seq]
+            end = min(end, start + length)
         return end
 
     def signals(self, end: int) -> tuple[dict, dict]:

@@ -67,7 +67,9 @@ class Launcher:
     def __init__(self, model, *, graph: str, samples: int, taps=(), recorder=None, speed=None,
                  changes=(), change_texts=(), set_args=(), profile=None, frame_option=None,
                  threads: bool = False, session: str | None = None, live: LiveOptions | None = None,
-                 log=None, listeners=(), controls=None):
+                 log=None, listeners=(), controls=None, keep: bool = True):
+        """keep: the result holds the collected signals (taps); without it they are only
+        recorded and handed to the listeners."""
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
@@ -77,6 +79,7 @@ class Launcher:
                             list(changes), live)
         self.frame = self.plan.frame
         self.taps = list(taps)
+        self.keep = keep
         self.recorder = recorder
         self.listeners = list(listeners)     # runtime Listeners: frames, timing, events (a viewer, a display)
         self.controls = controls             # a RunContext whose arm / estop the operator sets
@@ -103,7 +106,8 @@ class Launcher:
         wait_for = [OBSERVER] if (self.taps or self.recorder or self.listeners) else []
         # nobody waits for (or asks credit of) an observer that collects nothing; it still
         # watches the nodes
-        self.collector = Collector(self.plan, self.taps, self.recorder, self.listeners, listen=[self.endpoint],
+        self.collector = Collector(self.plan, self.taps, self.recorder, self.listeners, keep=self.keep,
+                                   listen=[self.endpoint],
                                    log=lambda text: self._log(text), managed=True)
         for listener in self.listeners:
             listener.begin(self)
@@ -221,7 +225,7 @@ class Launcher:
         outcome = collector.collect()
         seconds = time.perf_counter() - start
         end = collector.end_sample()
-        signals, rates = collector.signals(end) if self.taps else ({}, {})
+        signals, rates = collector.signals(end) if self.taps and self.keep else ({}, {})
         timing = {member.name: member.info["timing"] for member in collector.nodes() if "timing" in member.info}
         result = Result(self.model, signals, rates, end, seconds, collector.control.stop_at is not None,
                         dict(self.startup), ending_of_session(outcome, collector.control.stop_at), timing)
