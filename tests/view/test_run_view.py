@@ -209,6 +209,20 @@ def test_a_run_over_zenoh_is_viewed_from_the_collector(tmp_path):
         assert np.array_equal(rows[:, 0], report.result.signals[name])
 
 
+def test_a_run_over_zenoh_viewed_without_taps_keeps_no_signals_as_one_in_process_does(tmp_path):
+    """The collector hands what it collects to the viewer and keeps nothing for a result no one
+    asked for (a live session viewed for an hour would hold every frame); the view is whole."""
+    graph = ROOT / "tests" / "transport" / "graphs" / "chain3.yaml"
+    over_zenoh = run(graph, duration=0.5, placement="threads", view=Targets(rrd=tmp_path / "zenoh.rrd"))
+    in_process = run(graph, duration=0.5, placement="in-process", view=Targets(rrd=tmp_path / "local.rrd"))
+    assert over_zenoh.result.signals == {} and in_process.result.signals == {}
+    assert over_zenoh.result.samples == in_process.result.samples == 500
+    for name in over_zenoh.viewer.taps:
+        path = "/" + "/".join(name)
+        (t, rows), (t_ref, rows_ref) = scalars(tmp_path / "zenoh.rrd", path), scalars(tmp_path / "local.rrd", path)
+        assert len(t) == 500 and np.array_equal(t, t_ref) and np.array_equal(rows, rows_ref)
+
+
 def test_the_json_schema_knows_views():
     import jsonschema
     from pipeline.graph import load_file, plain_data
