@@ -25,9 +25,9 @@ Per window of the schedule (pipeline.transport.plan: its index, its first base-r
 5. runs the kernel for the window;
 6. publishes the window's frames of every output another node reads, and of any other output
    while someone subscribes to it (a tap); the frames of the outputs an observer it waits for
-   collects go in one tap bundle of the window (pipeline/transport/bundle.py: asked for once,
-   before the run); the flags of its inputs (held, zeros, gap) carry over to its outputs,
-   FLAG_LAST marks the last window;
+   collects go in a tap bundle of up to BUNDLE_SECONDS of windows (pipeline/transport/bundle.py:
+   asked for once, before the run; sent before a simulation waits for anything); the flags of
+   its inputs (held, zeros, gap) carry over to its outputs, FLAG_LAST marks the last window;
 7. publishes ahead: a delay of at least a frame feeding another node knows its next window from
    its state, so its frame for the next window goes out right after this one (and window 0's
    before the run). That is what lets feedback cross nodes without the transport adding delay.
@@ -385,8 +385,8 @@ class NodeRunner(Participant):
 
     def _ask_for_taps(self) -> None:
         """Ask every observer this node waits for which of its signals it collects: their frames
-        go out in one tap bundle per window. An observer that joined has answered: its `taps`
-        queryable is declared before its liveliness token."""
+        go out in tap bundles of up to BUNDLE_SECONDS of windows. An observer that joined
+        answers: its `taps` queryable is declared before its liveliness token."""
         wanted = set()
         for (kind, name) in self.membership.members:
             if kind != "observer":
