@@ -3,12 +3,12 @@ assembles the run's results.
 
 It is the observer 'run' that every node waits for (so nothing is published before it
 listens) and gives credit to (so nodes never outrun it: a recorded edge is never dropped). It
-says on its `taps` queryable which signals it collects; each node sends their frames of a
-window in one tap bundle (pipeline/transport/bundle.py), which it takes apart here: the frames
-are checked, recorded and handed to the listeners one window of a node at a time. Frames are recorded as their bytes arrived, except where a
-stop cuts them: while a node that can stop the session (a stopper) has not got past a window,
-frames of that window are held back; once it has, they are written whole, or cut at the stop
-sample. A parameter tuned while the session runs (`rehabflow set`) reaches it as its node's
+says on its `taps` queryable which signals it collects; each node sends their frames in tap
+bundles of up to 50 ms of windows (pipeline/transport/bundle.py), which it takes apart here:
+the frames are checked, recorded and handed to the listeners one bundle at a time. Frames are
+recorded as their bytes arrived, except where a stop cuts them: while a node that can stop the
+session (a stopper) has not got past a window, frames of that window are held back; once it
+has, they are written whole, or cut at the stop sample. A parameter tuned while the session runs (`rehabflow set`) reaches it as its node's
 param_change event, and is recorded as the same param_change record a `--change` gets.
 """
 from __future__ import annotations
