@@ -3,6 +3,8 @@ logged (not every one), ignored — never a crash. `checked_frame` is the check 
 frame against the input that receives it; the control protocol rejects its own bad messages."""
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..frames import FLAG_LAST, FORMAT_VERSION, HEADER, HEADER_SIZE, MAGIC, Frame, FrameError, code_of, decode
@@ -65,11 +67,27 @@ def checked_frame(plan, inp, payload: bytes, attachment: bytes | None, rejection
     return frame
 
 
+class FrameRun(NamedTuple):
+    """A signal's frames of consecutive windows taken at once from a tap bundle (EntryCheck.run)."""
+
+    seq: int                 # its first window
+    windows: int
+    first: int               # the first row's sample index, at the signal's rate
+    rows: int                # rows per frame (all alike)
+    data: np.ndarray         # (windows × rows, width), a copy
+    flags: list              # each frame's flags
+
+    def frame(self, i: int, rate: float) -> Frame:
+        """The run's i-th frame, as `checked_frame` would give it (a view of `data`)."""
+        return Frame(self.seq + i, self.first + i * self.rows, rate,
+                     self.data[i * self.rows:(i + 1) * self.rows], self.flags[i])
+
+
 class EntryCheck:
-    """The check of a collected signal's frames inside tap bundles, made once per input: a
-    frame whose header is exactly what its window needs is taken as it is (a header compare,
-    no copy); any other is checked by `checked_frame`, which names what is wrong (or accepts a
-    shortened last frame)."""
+    """The check of a collected signal's frames inside tap bundles, made once per input: an
+    even run of frames is checked at once, as arrays (`run`); a single frame whose header is
+    exactly what its window needs is taken as it is (a header compare, no copy); any other is
+    checked by `checked_frame`, which names what is wrong (or accepts a shortened last frame)."""
 
     def __init__(self, plan, inp, rows: dict):
         """rows: (window, ratio) -> (first, rows) of the windows seen lately, shared by the
@@ -89,6 +107,32 @@ class EntryCheck:
                 data = np.frombuffer(buffer, inp.dtype, count * width, offset + HEADER_SIZE).reshape(count, width)
                 return Frame(seq, first, rate, data, flags)
         return checked_frame(self.plan, inp, memoryview(buffer)[offset:offset + length], attachment, rejections)
+
+    def run(self, buffer, spans: list, attachment) -> "FrameRun | None":
+        """The frames at `spans` (offset, length) taken at once when they are an even run: one
+        length, the windows right after the last received, every header exactly what its window
+        needs; their samples read as one strided array. Else None, and each is checked on its
+        own (`frame`), which names what is wrong."""
+        inp, count = self.inp, len(spans)
+        offset, length = spans[0]
+        rows, rest = divmod(length - HEADER_SIZE, self.itemsize)
+        if count < 2 or rows <= 0 or rest or attachment != inp.attachment:
+            return None
+        seq, expected, unpack = inp.last_seq + 1, self.expected, HEADER.unpack_from
+        if seq + count > len(self.plan.windows):
+            return None
+        flags = []
+        for at, size in spans:
+            magic, version, flag, got_seq, first, got_rows, width, rate, code = unpack(buffer, at)
+            if size != length or got_seq != seq + len(flags) or (magic, version, width, rate, code) != expected \
+                    or (first, got_rows) != self._window_rows(got_seq):
+                return None     # not an even run in order (a shortened last frame, say)
+            flags.append(flag)
+        stride = spans[1][0] - offset
+        data = np.ndarray((count, rows * inp.port.width), inp.dtype, buffer, offset + HEADER_SIZE,
+                          (stride, inp.dtype.itemsize))
+        return FrameRun(seq, count, self._window_rows(seq)[0], rows,
+                        data.reshape(count * rows, inp.port.width), flags)
 
     def _window_rows(self, window: int) -> tuple[int, int]:
         key = (window, self.inp.ratio)

@@ -123,27 +123,32 @@ class Collector(Participant):
             self.rejections.reject(f"devices' state on {key} is not JSON: {payload[:60]!r}")
 
     def _on_bundle(self, node: str, payload: bytes, attachment: bytes | None) -> None:
-        """A node's tap bundle: each collected frame in it taken in, then the bundle's windows
-        handed to the listeners in one batch."""
+        """A node's tap bundle: each signal's frames in it taken in (an even run at once, any
+        other frame by frame), then the bundle's windows handed to the listeners in one batch."""
         try:
             _, entries = decode_bundle(payload)
         except BundleError as exc:
             self.rejections.reject(f"a malformed tap bundle from node '{node}': {exc}")
             return
         self._window_rows.clear()
-        pieces: dict = {}           # signal -> frames taken in, in window order
+        pieces: dict = {}           # signal -> [(first window, windows, first row, rows)] taken in
         reached: Counter = Counter()    # window -> inputs that reached it with this bundle
         for name, spans in entries:
             found = self._input_of.get(name)
             if found is None:
                 continue            # collected by another observer
             inp, check = found
+            run = check.run(payload, spans, attachment)
+            if run is not None:
+                self._on_run(inp, run, payload, spans, reached)
+                pieces[inp.port.signal] = [(run.seq, run.windows, run.first, run.data)]
+                continue
             taken = []
             for offset, length in spans:
                 frame = check.frame(payload, offset, length, attachment, self.rejections)
                 if frame is not None:
-                    self._on_frame(inp, frame, payload, offset, length, reached)
-                    taken.append(frame)
+                    self._on_frame(inp, frame, payload[offset:offset + length], reached)
+                    taken.append((frame.seq, 1, frame.first, frame.data))
             if taken:
                 pieces[inp.port.signal] = taken
         if reached:
@@ -152,27 +157,42 @@ class Collector(Participant):
             self._hand_out(pieces)
 
     def _hand_out(self, pieces: dict) -> None:
-        """The frames of a bundle to the listeners, each signal's windows joined (frame by frame
-        if one was rejected or lost in between)."""
+        """The frames of a bundle to the listeners, each signal's windows joined (piece by
+        piece if one was rejected or lost in between)."""
         windows = self.plan.windows
-        if any(frames[-1].seq - frames[0].seq != len(frames) - 1 for frames in pieces.values()):
-            for sig, frames in pieces.items():
-                for frame in frames:
-                    k0, n = windows[frame.seq]
+        if any(parts[-1][0] + parts[-1][1] - parts[0][0] != sum(part[1] for part in parts)
+               for parts in pieces.values()):
+            for sig, parts in pieces.items():
+                for seq, count, first, data in parts:
+                    k0, end = windows[seq][0], sum(windows[seq + count - 1])
                     for listener in self.listeners:
-                        listener.frame(k0, n, {sig: (frame.first, frame.data)})
+                        listener.frame(k0, end - k0, {sig: (first, data)})
             return
-        first_window = min(frames[0].seq for frames in pieces.values())
-        last_window = max(frames[-1].seq for frames in pieces.values())
-        k0 = windows[first_window][0]
-        end = windows[last_window][0] + windows[last_window][1]
-        batch = {sig: (frames[0].first, frames[0].data if len(frames) == 1 else
-                       np.concatenate([frame.data for frame in frames]))
-                 for sig, frames in pieces.items()}
+        first_window = min(parts[0][0] for parts in pieces.values())
+        last_window = max(parts[-1][0] + parts[-1][1] - 1 for parts in pieces.values())
+        k0, end = windows[first_window][0], sum(windows[last_window])
+        batch = {sig: (parts[0][2], parts[0][3] if len(parts) == 1 else
+                       np.concatenate([part[3] for part in parts]))
+                 for sig, parts in pieces.items()}
         for listener in self.listeners:
             listener.frame(k0, end - k0, batch)
 
-    def _on_frame(self, inp, frame, payload: bytes, offset: int, length: int, reached: Counter) -> None:
+    def _on_run(self, inp, run, payload: bytes, spans: list, reached: Counter) -> None:
+        """An even run of collected frames (checked at once, following on the last received):
+        kept, recorded, counted in `reached`."""
+        if self.keep or self.recorder is not None:
+            for i, (offset, length) in enumerate(spans):
+                frame = run.frame(i, inp.rate)
+                if self.keep:
+                    self.frames[inp.port.signal].append(frame)
+                if self.recorder is not None:
+                    self._record(inp, frame, payload[offset:offset + length])
+        inp.last_seq = run.seq + run.windows - 1
+        self.received[inp.port.signal] += run.windows
+        for window in range(run.seq, run.seq + run.windows):
+            reached[window] += 1
+
+    def _on_frame(self, inp, frame, payload: bytes, reached: Counter) -> None:
         """One collected frame (checked) of a bundle: kept, recorded, counted in `reached`
         (with the windows before it lost in a gap)."""
         if frame.seq != inp.last_seq + 1:
@@ -186,7 +206,7 @@ class Collector(Participant):
         if self.keep:
             self.frames[inp.port.signal].append(frame)
         if self.recorder is not None:
-            self._record(inp, frame, payload[offset:offset + length])
+            self._record(inp, frame, payload)
         for window in range(previous + 1, frame.seq + 1):
             reached[window] += 1
 

@@ -123,3 +123,50 @@ def test_a_frame_inside_a_bundle_is_checked_where_it_lies(collected):
     assert name == inp.name and [f.seq for f in taken] == [0, 1, 2, 3] and said == []
     assert np.array_equal(np.concatenate([f.data for f in taken]),
                           np.concatenate([decode(f).data for f in frames]))
+
+
+def bundled(plan, inp, windows, changes_at=None):
+    """A bundle of `inp`'s frames of these windows (changes_at: i -> header changes of the
+    i-th frame), and the spans of its frames."""
+    changes_at = changes_at or {}
+    frames = [window_frame(plan, inp, w, **changes_at.get(i, {})) for i, w in enumerate(windows)]
+    message = encode_bundle(windows[0], [(entry_prefix(inp.name), frames)])
+    _, [(_, spans)] = decode_bundle(message)
+    return message, spans, frames
+
+
+def test_an_even_run_is_taken_at_once_as_the_frames_one_by_one(collected):
+    plan, inp, entry, rejections, said = collected
+    inp.last_seq = 1
+    message, spans, frames = bundled(plan, inp, [2, 3, 4, 5], {2: {"flags": 1}})
+    run = entry.run(message, spans, inp.attachment)
+    assert run is not None and (run.seq, run.windows) == (2, 4)
+    one_by_one = [decode(f) for f in frames]
+    assert np.array_equal(run.data, np.concatenate([f.data for f in one_by_one]))
+    for i, expected in enumerate(one_by_one):
+        frame = run.frame(i, inp.rate)
+        assert (frame.seq, frame.first, frame.rate, frame.flags) == \
+            (expected.seq, expected.first, expected.rate, expected.flags)
+        assert np.array_equal(frame.data, expected.data)
+    assert said == []
+
+
+@pytest.mark.parametrize("what, windows, change", [
+    ("another producer", [0, 1, 2], {}),
+    ("a gap before it", [1, 2, 3], {}),
+    ("a gap inside it", [0, 1, 3], {}),
+    ("a window twice", [0, 1, 1], {}),
+    ("another width in one frame", [0, 1, 2], {1: {"data": np.zeros((4, 2))}}),
+    ("another rate in one frame", [0, 1, 2], {2: {"rate": 123.0}}),
+    ("samples of another window", [0, 1, 2], {1: {"first": 0}}),
+    ("a shortened last frame", [0, 1, 2], {2: {"flags": FLAG_LAST, "rows": 3}}),
+    ("a window past the run", [-3, -2, -1], {2: {"seq": 10_000}}),
+])
+def test_a_run_that_is_not_even_and_in_order_is_left_to_the_frame_by_frame_check(collected, what, windows, change):
+    plan, inp, entry, rejections, said = collected
+    windows = [w % len(plan.windows) for w in windows]
+    inp.last_seq = windows[0] - 1 if what != "a gap before it" else -1
+    message, spans, _ = bundled(plan, inp, windows, change)
+    attachment = b"rf1 bundles intruder" if what == "another producer" else inp.attachment
+    assert entry.run(message, spans, attachment) is None
+    assert rejections.count == 0
