@@ -61,24 +61,30 @@ class FrameLogger:
         """Log a batch as a session hands it out: {"block.port": (index of the first row at the
         signal's rate, rows)}, every signal of the layout or any subset."""
         start, end = None, None
+        clocks: dict = {}          # (first, rows, rate) -> (times, their time column): made once
         for name, (first, rows) in frames.items():
             signal = self.facts.signals.get(name)
             if signal is None or name not in self.roles or not len(rows):
                 continue
-            times = (first + np.arange(len(rows))) / signal.rate
-            self.scalars(name, times, rows)
+            key = (first, len(rows), signal.rate)
+            if key not in clocks:
+                times = (first + np.arange(len(rows))) / signal.rate
+                clocks[key] = (times, self.rr.TimeColumn(TIMELINE, duration=_ns(times)))
+            times, column = clocks[key]
+            self.scalars(name, times, rows, column)
             self.changes(name, first, rows)
             start = times[0] if start is None else min(start, times[0])
             end = times[-1] if end is None else max(end, times[-1])
         if start is not None:
             self.threshold_lines(start, end)
 
-    def scalars(self, name: str, times: np.ndarray, rows: np.ndarray) -> None:
-        """The signal's values at these sample-clock times (its lines, points or trials)."""
+    def scalars(self, name: str, times: np.ndarray, rows: np.ndarray, column=None) -> None:
+        """The signal's values at these sample-clock times (its lines, points or trials);
+        column: those times as a rerun TimeColumn, if made already (signals alike share one)."""
         roles = self.roles.get(name, ())
         rows = np.asarray(rows).reshape(len(rows), -1)
         if "lines" in roles:
-            self._send(entity(name), times, rows)
+            self._send(entity(name), times, rows, column)
         if "trials" in roles and self.trial_seconds:
             self._send_trials(name, times, rows)
 
@@ -125,10 +131,10 @@ class FrameLogger:
             self._send(path, np.array([start, end]), np.full((2, 1), value))
 
     # -- sending --
-    def _send(self, path: str, times, rows) -> None:
-        rr = self.rr
-        self.stream.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=_ns(times))],
-                                 columns=[self._scalars(rows)])
+    def _send(self, path: str, times, rows, column=None) -> None:
+        if column is None:
+            column = self.rr.TimeColumn(TIMELINE, duration=_ns(times))
+        self.stream.send_columns(path, indexes=[column], columns=[self._scalars(rows)])
 
     def _scalars(self, rows):
         """rows (n, width) as a Scalars column of n rows of `width` series each: the column
