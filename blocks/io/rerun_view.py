@@ -73,7 +73,7 @@ class RerunView(IOBlock):
         self.stream, self.url = open_stream(targets, "rehabflow", self.name, blueprint(layout))
         logger = FrameLogger(self.stream, layout, facts)
         logger.begin()
-        self.worker = LoggingThread(logger, drop_when_full=self.p.when_behind == "drop")
+        self.worker = LoggingThread(logger, paced=self.p.when_behind == "drop")
         self.worker.start()
         self.ratio = int(round(ctx.base_rate / ctx.fs))
         self.pending = {port: [] for port in self.signals}
@@ -98,7 +98,7 @@ class RerunView(IOBlock):
         batch = {self.signals[port].name: (self.pending_first, np.concatenate(parts))
                  for port, parts in self.pending.items() if parts}
         if self.p.when_behind == "auto":
-            self.worker.drop_when_full = not self._faster_than_wall_clock(end)
+            self.worker.paced = not self._faster_than_wall_clock(end)
         self.worker.put(batch)
         self.pending = {port: [] for port in self.signals}
         self.pending_first, self.pending_rows = None, 0

@@ -1,11 +1,12 @@
-"""Tap bundles: the frames of one window of one node that observers asked for, in one message.
+"""Tap bundles: the frames of several windows of one node that observers asked for, in one message.
 
 An observer that collects signals (the launcher's collector: to record, view or return them)
 says which ones on its `taps` queryable; every node it waits for asks once, before the run,
-and then publishes each window's frames of those of its signals on its bundle key
-`rehabflow/<s>/@bundle/<node>` — one message per window however many signals are tapped.
-Sent one by one, 16 signals at 100 frames/s were 1,600 messages a second, each a zenoh put,
-a callback, a wake-up and a check; the bundle makes it 100. The frames inside are the frames
+and then publishes the frames of those of its signals on its bundle key
+`rehabflow/<s>/@bundle/<node>` — one message per up to 0.25 s of windows
+(node_runner.BUNDLE_SECONDS) however many signals are tapped. Sent one by one, 16 signals at
+100 frames/s were 1,600 messages a second, each a zenoh put, a callback, a wake-up and a
+check; bundled, 4. The frames inside are the frames
 of the codec (pipeline/frames.py), byte for byte what a signal's own topic would carry, so a
 recording made from bundles is the same file. Signals other nodes read still go on their own
 topics; a bundle may hold one of them too (then it is sent twice: once for its reader, once for

@@ -4,7 +4,7 @@ assembles the run's results.
 It is the observer 'run' that every node waits for (so nothing is published before it
 listens) and gives credit to (so nodes never outrun it: a recorded edge is never dropped). It
 says on its `taps` queryable which signals it collects; each node sends their frames in tap
-bundles of up to 50 ms of windows (pipeline/transport/bundle.py), which it takes apart here:
+bundles of up to 0.25 s of windows (pipeline/transport/bundle.py), which it takes apart here:
 the frames are checked, recorded and handed to the listeners one bundle at a time. Frames are
 recorded as their bytes arrived, except where a stop cuts them: while a node that can stop the
 session (a stopper) has not got past a window, frames of that window are held back; once it

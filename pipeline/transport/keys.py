@@ -19,8 +19,8 @@ Every key starts with `rehabflow/<session>/`, so two sessions never see each oth
                                                  and recorder) that the nodes wait for
     rehabflow/<s>/@observer/<name>/taps          queryable: JSON {"signals": ["block.port", …]},
                                                  what the observer collects
-    rehabflow/<s>/@bundle/<node>                 the node's tap bundles: one message per window
-                                                 with the frames of what its observers collect
+    rehabflow/<s>/@bundle/<node>                 the node's tap bundles: one message per up to
+                                                 0.25 s of windows with the frames of what its observers collect
                                                  (pipeline/transport/bundle.py)
     rehabflow/<s>/@control/stop                  JSON {sample, by, reason}: end the session
     rehabflow/<s>/@control/start                 JSON: the leader's go in live mode

@@ -76,9 +76,12 @@ CARRIED_FLAGS = FLAG_HELD | FLAG_ZEROS | FLAG_GAP | FLAG_NAN
 MISSING_NOTE_EVERY = 1.0      # s: how often a live node says an input was missing at its deadline
 TAPS_TIMEOUT = 5.0            # s: how long an observer that joined may take to say what it collects
 #: a tap bundle holds the windows of up to this much sample-clock time (and a simulation sends
-#: it before it waits for anything): fewer, larger messages for the observers; a live view or
-#: recording gets its frames this much later
-BUNDLE_SECONDS = 0.05
+#: it before it waits for anything): fewer, larger messages for the observers — their cost is
+#: mostly per message (a wake-up on a cold cache: 0.05 s bundles cost a live view twice the CPU
+#: in the collector); a live view or recording gets its frames up to this much later. As long
+#: as the viewer's gather (pipeline/view/worker.py GATHER_SECONDS): a live view is drawn as
+#: often, and a bundle is drawn when it comes
+BUNDLE_SECONDS = 0.25
 
 
 @dataclass

@@ -57,7 +57,7 @@ class ViewListener(Listener):
         self._stream, self.url = open_stream(self.targets, "rehabflow", self.recording_id, blueprint(self.layout))
         logger = FrameLogger(self._stream, self.layout, self.facts)
         logger.begin()
-        self._thread = LoggingThread(logger, drop_when_full=self.paced)
+        self._thread = LoggingThread(logger, paced=self.paced)
         self._thread.start()
 
     def frame(self, k0: int, n: int, frames: dict) -> None:
@@ -66,7 +66,7 @@ class ViewListener(Listener):
         batch = {f"{sig[0]}.{sig[1]}": (first, rows.copy()) for sig, (first, rows) in frames.items()
                  if len(rows)}
         if batch:
-            self._thread.put(batch)
+            self._thread.put(batch, (k0 / self.facts.base_rate, (k0 + n) / self.facts.base_rate))
 
     def end(self, result) -> None:
         """Log what is queued and flush the sinks (an .rrd is complete when this returns)."""

@@ -25,8 +25,9 @@ class FrameLogger:
     """Sends a layout's signals to one rerun RecordingStream (call from one thread only)."""
 
     def __init__(self, stream, layout: Layout, facts: GraphFacts):
+        import pyarrow as pa
         import rerun as rr      # here: rerun costs ~0.5 s to import, and only viewing needs it
-        self.rr = rr
+        self.rr, self.pa = rr, pa
         self.stream = stream
         self.layout = layout
         self.facts = facts
@@ -139,14 +140,17 @@ class FrameLogger:
     def _scalars(self, rows):
         """rows (n, width) as a Scalars column of n rows of `width` series each: the column
         made directly, with offsets made once per shape (what rr.Scalars.columns does in
-        general costs 0.1 ms a call more, ~40% of a small send)."""
+        general costs 0.1 ms a call more, ~40% of a small send), and the values handed over
+        as an arrow array of the same memory (given a numpy array, rerun copies it: 13% of
+        the viewer's thread in a simulation)."""
         rr = self.rr
-        rows = np.asarray(rows, np.float64).reshape(len(rows), -1)
+        rows = np.ascontiguousarray(rows, np.float64).reshape(len(rows), -1)
         shape = rows.shape
         offsets = self._offsets.get(shape)
         if offsets is None:
             offsets = self._offsets[shape] = np.arange(0, shape[0] * shape[1] + 1, shape[1], dtype=np.int32)
-        return rr.ComponentColumn(self._scalars_descriptor, rr.components.ScalarBatch(rows.ravel()), offsets=offsets)
+        values = self.pa.array(rows.reshape(-1))
+        return rr.ComponentColumn(self._scalars_descriptor, rr.components.ScalarBatch(values), offsets=offsets)
 
     def _send_trials(self, name: str, times: np.ndarray, rows: np.ndarray) -> None:
         """Cut at trial boundaries: trial n (from 1) covers [(n − 1)·T, n·T) s."""

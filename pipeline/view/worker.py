@@ -2,9 +2,10 @@
 kernels' thread.
 
 The thread that runs the kernels only copies a batch and puts it in the mailbox (a few µs); the
-viewer's thread waits GATHER_SECONDS after a batch arrives and logs everything that came
-meanwhile in one piece per signal (a run over zenoh hands over a node's tap bundle, 50 ms, at a
-time). The mailbox holds at most
+viewer's thread waits GATHER_SECONDS after a batch arrives, or until what came spans
+GATHER_SECONDS of sample clock, and logs everything that came meanwhile in one piece per
+signal (a run over zenoh hands over a node's tap bundle, up to 0.25 s, at a time: it is logged
+as it comes). The mailbox holds at most
 `PENDING_ROWS` rows; when the viewer falls behind and it is full:
 
 - in a run paced by the wall clock (live, `--speed`), the batch is dropped for the viewer —
@@ -33,16 +34,20 @@ GATHER_SECONDS = 0.25
 class LoggingThread:
     """Logs batches with a FrameLogger on its own thread."""
 
-    def __init__(self, logger, drop_when_full: bool, size: int = PENDING_ROWS):
-        """size: the rows the mailbox holds at most."""
+    def __init__(self, logger, paced: bool, size: int = PENDING_ROWS):
+        """paced: the run follows the wall clock (a batch that finds the mailbox full is
+        dropped; one that spans GATHER_SECONDS of sample clock is logged as it comes);
+        otherwise it is a simulation (waits for room; batches are gathered by size). size: the
+        rows the mailbox holds at most."""
         self.logger = logger
-        self.drop_when_full = drop_when_full
+        self.paced = paced
         self.size = size
         self.dropped = 0                 # batches dropped because the viewer fell behind
         self._reported = 0
         self.failure: BaseException | None = None
         self._pending: dict = {}         # "block.port" -> [(first, rows), …] in arrival order
         self._pending_rows = 0
+        self._span: tuple | None = None  # (earliest, latest) s of sample clock pending
         self._ended = False
         self._changed = threading.Condition()
         self._thread = threading.Thread(target=self._loop, name="rehabflow-viewer", daemon=True)
@@ -50,20 +55,22 @@ class LoggingThread:
     def start(self) -> None:
         self._thread.start()
 
-    def put(self, frames: dict) -> None:
-        """Hand over a batch {"block.port": (first, rows)}; the rows must be copies."""
+    def put(self, frames: dict, span: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Hand over a batch {"block.port": (first, rows)}; the rows must be copies. span: the
+        (start, end) s of sample clock it covers."""
         if self.failure is not None:
             return          # reported at the end; viewing never stops a session
         rows = sum(len(r) for _, r in frames.values())
         with self._changed:
             if not self._room_for(rows):
-                if self.drop_when_full:
+                if self.paced:
                     self.dropped += 1
                     return
                 self._changed.wait_for(lambda: self._room_for(rows) or self.failure is not None)
             for name, piece in frames.items():
                 self._pending.setdefault(name, []).append(piece)
             self._pending_rows += rows
+            self._span = span if self._span is None else (min(self._span[0], span[0]), max(self._span[1], span[1]))
             self._changed.notify_all()
 
     def _room_for(self, rows: int) -> bool:
@@ -80,11 +87,14 @@ class LoggingThread:
         while True:
             with self._changed:
                 self._changed.wait_for(lambda: self._pending or self._ended)
-                # let the batches behind it come (fewer, larger calls), but not past half full:
-                # a simulation that waits for room would wait for nothing
-                self._changed.wait_for(lambda: self._ended or self._pending_rows >= self.size // 2,
+                # let the batches behind it come (fewer, larger calls), but not past half full
+                # (a simulation that waits for room would wait for nothing) nor, paced, past
+                # GATHER_SECONDS of sample clock (a bundle that brings as much is logged at once;
+                # a simulation makes that much in a moment and is sent in large pieces)
+                self._changed.wait_for(lambda: self._ended or self._pending_rows >= self.size // 2
+                                       or (self.paced and self._span[1] - self._span[0] >= GATHER_SECONDS),
                                        timeout=GATHER_SECONDS)
-                pending, self._pending, self._pending_rows = self._pending, {}, 0
+                pending, self._pending, self._pending_rows, self._span = self._pending, {}, 0, None
                 ended = self._ended
                 self._changed.notify_all()        # room again for a simulation that waits
             if self.failure is None and pending:

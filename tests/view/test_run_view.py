@@ -176,7 +176,7 @@ class _SlowLogger:
 
 def test_a_paced_run_drops_what_the_viewer_cannot_take_and_never_waits():
     logger = _SlowLogger()
-    worker = LoggingThread(logger, drop_when_full=True, size=4)
+    worker = LoggingThread(logger, paced=True, size=4)
     worker.start()
     start = time.perf_counter()
     for i in range(200):
@@ -189,13 +189,41 @@ def test_a_paced_run_drops_what_the_viewer_cannot_take_and_never_waits():
 
 def test_a_simulation_waits_for_the_viewer_and_loses_nothing():
     logger = _SlowLogger()
-    worker = LoggingThread(logger, drop_when_full=False, size=2)
+    worker = LoggingThread(logger, paced=False, size=2)
     worker.start()
     feeder = threading.Thread(target=lambda: [worker.put({"a.out": (i, np.zeros((1, 1)))}) for i in range(20)])
     feeder.start()
     feeder.join()
     worker.finish()
     assert worker.dropped == 0 and logger.logged == 20
+
+
+class _TimedLogger:
+    """Notes when (wall clock) each batch was logged."""
+
+    def __init__(self):
+        self.at = []
+
+    def frames(self, frames):
+        self.at.append(time.perf_counter())
+
+
+def test_a_batch_that_spans_the_gather_is_logged_as_it_comes_and_a_short_one_is_gathered(monkeypatch):
+    from pipeline.view import worker as worker_module
+    monkeypatch.setattr(worker_module, "GATHER_SECONDS", 4.0)      # long: no wait ends by chance
+    logger = _TimedLogger()
+    worker = LoggingThread(logger, paced=True)
+    worker.start()
+    sent = time.perf_counter()
+    worker.put({"a.out": (0, np.zeros((8000, 1)))}, (0.0, 4.0))       # 4 s of sample clock: at once
+    while not logger.at and time.perf_counter() - sent < 3.0:
+        time.sleep(0.001)
+    assert logger.at and logger.at[0] - sent < 2.0
+    worker.put({"a.out": (8000, np.zeros((20, 1)))}, (4.0, 4.01))      # 10 ms: gathered
+    time.sleep(0.3)
+    assert len(logger.at) == 1
+    worker.finish()
+    assert len(logger.at) == 2
 
 
 def test_a_run_over_zenoh_is_viewed_from_the_collector(tmp_path):
