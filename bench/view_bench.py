@@ -1,7 +1,7 @@
 """Viewing benchmark (issue 13): what --rrd costs a run, and what `view` of a long recording
 costs to start and in memory.
 
-    python bench/view_bench.py [--seconds 60] [--paced 20] [--hours 1] [--repeats 3]
+    python bench/view_bench.py [--seconds 60] [--live-seconds 20] [--hours 1] [--repeats 3]
 
 1. Viewing overhead, the same 2 kHz session of 16 signals (bench/view_16_signals.yaml, every
    signal in its views) with and without `--rrd`, in-process:
@@ -74,18 +74,25 @@ def fast(seconds: float, repeats: int, folder: Path) -> dict:
 
 def sink_rate(folder: Path) -> float:
     """rerun's own ceiling: scalars per second that one thread gets into a FileSink, in sends
-    of 32,000 rows (the size the viewer's thread sends when it falls behind)."""
+    of 32,000 rows (the size the viewer's thread sends when it falls behind), each column made
+    as the viewer makes it (pipeline/view/logger.py: arrow values, no copy; one time column for
+    the signals of a batch)."""
     import numpy as np
+    import pyarrow as pa
     import rerun as rr
     rows = 32_000
     stream = rr.RecordingStream("bench")
     stream.set_sinks(rr.FileSink(str(folder / "sink.rrd")))
-    values = np.random.default_rng(0).normal(size=(rows, 1))
+    values = np.random.default_rng(0).normal(size=rows)
+    offsets = np.arange(rows + 1, dtype=np.int32)
     start = time.perf_counter()
-    for i in range(64):
+    for i in range(4):
         times = ((np.arange(rows) + i * rows) * 500_000).astype(np.int64).view("timedelta64[ns]")
-        stream.send_columns(f"/s{i % 16}", indexes=[rr.TimeColumn("t", duration=times)],
-                            columns=rr.Scalars.columns(scalars=values))
+        index = rr.TimeColumn("t", duration=times)
+        for signal in range(16):
+            column = rr.ComponentColumn(rr.Scalars.descriptor_scalars(), rr.components.ScalarBatch(pa.array(values)),
+                                        offsets=offsets)
+            stream.send_columns(f"/s{signal}", indexes=[index], columns=[column])
     stream.flush()
     stream.disconnect()
     return 64 * rows / (time.perf_counter() - start)
@@ -131,7 +138,7 @@ def live_cpu(seconds: float, rrd: Path | None) -> float:
     return 100.0 * used / wall
 
 
-def paced(seconds: float, folder: Path) -> dict:
+def live(seconds: float, folder: Path) -> dict:
     out = {"plain": [], "viewed": []}
     for i in range(2):                  # interleaved: the machine is shared
         out["plain"].append(live_cpu(seconds, None))
@@ -161,7 +168,7 @@ def view_long(path: Path, how: str, folder: Path) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="sample-clock length of the fast runs")
-    parser.add_argument("--paced", type=float, default=20.0, help="wall seconds measured of each live run")
+    parser.add_argument("--live-seconds", type=float, default=20.0, help="wall seconds measured of each live run")
     parser.add_argument("--hours", type=float, default=1.0, help="length of the long recording")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
@@ -176,8 +183,8 @@ def main():
         made = 16 * 2000 * f["plain"]
         print(f"  rerun's file sink alone takes {sink / 1e6:.1f} M scalars/s; the run makes {made / 1e6:.1f} M/s: "
               f"viewing everything can reach at most {100 * sink / (sink + made):.0f}% of the run's speed", flush=True)
-        p = paced(args.paced, folder)
-        print(f"live, `rehabflow run --live` ({args.paced:g} s measured, median of 2): CPU of all its processes "
+        p = live(args.live_seconds, folder)
+        print(f"live, `rehabflow run --live` ({args.live_seconds:g} s measured, median of 2): CPU of all its processes "
               f"{p['plain']:.1f}% of a core without, {p['viewed']:.1f}% with --rrd: +{p['overhead']:.1f} points",
               flush=True)
         path = long_recording(args.hours, folder)
