@@ -85,9 +85,10 @@ class FrameRun(NamedTuple):
 
 class EntryCheck:
     """The check of a collected signal's frames inside tap bundles, made once per input: an
-    even run of frames is checked at once, as arrays (`run`); a single frame whose header is
-    exactly what its window needs is taken as it is (a header compare, no copy); any other is
-    checked by `checked_frame`, which names what is wrong (or accepts a shortened last frame)."""
+    even run of frames is checked in one pass and its samples read as one array (`run`); a
+    single frame whose header is exactly what its window needs is taken as it is (a header
+    compare, no copy); any other is checked by `checked_frame`, which names what is wrong (or
+    accepts a shortened last frame)."""
 
     def __init__(self, plan, inp, rows: dict):
         """rows: (window, ratio) -> (first, rows) of the windows seen lately, shared by the
