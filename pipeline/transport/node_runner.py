@@ -419,19 +419,21 @@ class NodeRunner(Participant):
         (listener callbacks may trail) and make sure each signal another node reads has a route,
         and the tap bundle too."""
         end = time.monotonic() + 5.0
-        while self._bundle_publisher is not None and not self._bundle_publisher.matching_status.matching:
-            if time.monotonic() > end:
-                raise _Failed(f"node '{self.name}': no route to the observers of its tap bundle although they joined")
-            self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
+        if self._bundle_publisher is not None:
+            self._wait_for_route(self._bundle_publisher, end, "the observers of its tap bundle")
         for output in self.outputs:
+            if output.consumed:
+                readers = ", ".join(sorted(self.plan.consumers[output.port.signal]))
+                self._wait_for_route(output.publisher, end, f"the readers of {output.name} ({readers})")
             output.matched[0] = output.publisher.matching_status.matching
-            while output.consumed and not output.matched[0]:
-                if time.monotonic() > end:
-                    raise _Failed(f"node '{self.name}': no route to the readers of {output.name} "
-                                  f"({', '.join(sorted(self.plan.consumers[output.port.signal]))}) "
-                                  "although they joined")
-                self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
-                output.matched[0] = output.publisher.matching_status.matching
+
+    def _wait_for_route(self, publisher, end: float, to_whom: str) -> None:
+        """Until zenoh has a route from `publisher` to a subscriber (those who joined), or a
+        failure after the monotonic instant `end`."""
+        while not publisher.matching_status.matching:
+            if time.monotonic() > end:
+                raise _Failed(f"node '{self.name}': no route to {to_whom} although they joined")
+            self.loop.wait_until(lambda: False, time.monotonic() + 0.001)
 
     def _wait_credit(self, window: int) -> None:
         """Until every reader has completed window `window` − credit (so it is below the credit limit)."""
