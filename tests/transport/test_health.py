@@ -72,8 +72,13 @@ def test_a_hung_node_is_noticed_within_the_lease():
             os.kill(hung["pid"], signal.SIGCONT)
         launcher.close()
     c = launcher.collector
-    seen = dict(c.lost_log)
-    assert "control" in seen, lines
+    # Who notices first varies: each peer's link to the hung node expires on its own lease, and
+    # until the last one does, zenoh may route the token to the launcher again through a peer
+    # that still has it ("node 'control' is back after 0.01 s"). Then the other nodes' reports
+    # are what ends the run; the launcher hears them as "lost" events.
+    noticed = [at for name, at in c.lost_log if name == "control"]
+    noticed += [at for who, lost, at, host in c.seen_lost if lost == "control"]
+    assert noticed, lines
     # lease 1 s with 4 keep-alives: about 0.75–1.5 s; the bound here leaves room for a busy machine
-    assert seen["control"] - hung["at"] < 5.0
+    assert min(noticed) - hung["at"] < 5.0
     assert launcher.outcome.status == 1 and "control" in launcher.outcome.message
