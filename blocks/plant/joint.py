@@ -119,8 +119,10 @@ class Joint(Block):
 
     @compiled
     def output(x, x0, reset, angle, velocity):
-        if reset[0] != 0:
-            x[:, :] = x0
+        if reset[0] != 0:          # element by element: a 2-D slice assignment costs ~4 s of compile
+            for j in range(x.shape[0]):
+                x[j, 0] = x0[j, 0]
+                x[j, 1] = x0[j, 1]
         for j in range(angle.size):
             angle[j] = x[j, 0]
             velocity[j] = x[j, 1]
