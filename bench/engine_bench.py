@@ -559,7 +559,7 @@ mark("plan the node (data(), state(): filter designs; cached ones skip scipy)"
      + (" (scipy.signal imported)" if "scipy.signal" in sys.modules else ""))
 import sys; sys.path.insert(0, {cache!r}); import tiny_numba
 tiny_numba.f(1.0); mark("numba start-up: first call of a tiny cached function")
-kernel = load_kernel(plan.source)
+kernel = load_kernel(plan.source, plan.block_classes())
 mark("load the kernel (import its module + numba cache or compile)")
 node = Node(plan, kernel); mark("build the node (pools)")
 node.step(0, model.frame); mark("first frame (first dispatch)")

@@ -18,9 +18,13 @@ would bind to two of them is refused when the node is planned. Helpers they call
 functions marked `@compiled_helper`. Linters are told that `@compiled` functions take no
 `self` (pyproject.toml: pep8-naming staticmethod-decorators).
 
-Inlined into the kernel at numba's level (`inline="always"`), a block function sees the pools'
-arrays directly: no call, no reference counting, and literal signal widths let LLVM unroll its
-loops.
+Each is compiled by numba once per signature, as a function of its own marked for LLVM to inline
+wherever it is called (`forceinline`): in the kernel it sees the pools' arrays directly (no call,
+no reference counting), and literal signal widths let LLVM unroll its loops. Compiled on its
+own, it is typed and lowered once for every graph that uses the block, and numba's on-disk cache
+keeps it for the next process (`pipeline.compiler.cache.cache_block_functions`). Inlining at
+numba's level instead (`inline="always"`) typed and lowered it again at every call site, inside
+one huge function: the reach-to-grasp kernel's compile grew much faster than its block count.
 """
 from __future__ import annotations
 
@@ -49,7 +53,7 @@ class Compiled:
     def __init__(self, fn):
         self.python = getattr(fn, "py_func", fn)
         self.args = tuple(inspect.signature(self.python).parameters)
-        self.dispatcher = njit(inline="always", **NUMBA_OPTIONS)(self.python)
+        self.dispatcher = njit(forceinline=True, **NUMBA_OPTIONS)(self.python)
         self.name = self.python.__name__
 
     def __set_name__(self, owner, name: str) -> None:

@@ -1,6 +1,7 @@
 """The kernel cache: generated sources written under a name derived from their content (which
 includes a hash of every block's source code) and imported, so numba's own on-disk cache lets an
-unchanged graph start without compiling.
+unchanged graph start without compiling. The block functions a kernel calls are cached too, each
+on its own, so that a new graph (or the next test) compiles only its kernel's own code.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from numba import types
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
 import blocks
 
@@ -33,8 +35,10 @@ def kernel_signature():
     return types.int64(types.Array(types.uint8, 1, "C"), types.int64, types.int64)   # (M, k0, n)
 
 
-def load_kernel(source: str) -> Kernel:
-    """Import (and compile, unless numba's cache has it) the kernel for this source."""
+def load_kernel(source: str, block_classes=()) -> Kernel:
+    """Import (and compile, unless numba's cache has it) the kernel for this source; the
+    functions of `block_classes` (those it calls) come from, or go to, the block cache."""
+    cache_block_functions(block_classes)
     digest = hashlib.sha256(f"{sys.version}\n{source}".encode()).hexdigest()[:20]
     directory = cache_dir() / "kernels"
     directory.mkdir(parents=True, exist_ok=True)
@@ -72,3 +76,58 @@ def library_hash() -> str:
         digest.update(str(path.name).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:20]
+
+
+# ------------------------------------------------------------------ block functions
+def cache_block_functions(block_classes) -> None:
+    """Give every @compiled function of these block classes numba's on-disk cache, in this
+    cache directory: compiled once per signature, for any graph and any later process."""
+    for cls in block_classes:
+        for name in cls.functions():
+            dispatcher = cls.compiled_function(name).dispatcher
+            cache = dispatcher._cache          # numba's Dispatcher.enable_caching sets the same
+            if not isinstance(cache, _BlockFunctionCache) or cache.directory != _functions_dir():
+                dispatcher._cache = _BlockFunctionCache(dispatcher.py_func)
+
+
+def _functions_dir() -> Path:
+    return cache_dir() / "functions" / library_hash()
+
+
+class _LibraryLocator(_CacheLocator):
+    """Where numba caches a block function: a folder named by the block library's hash. numba's
+    own locators check only the function's own file for changes, but a block function inlines
+    helpers from other files: any edit of the library starts a new folder."""
+
+    def __init__(self, py_func, py_file):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self.directory = _functions_dir()
+        self._path = str(self.directory / self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self) -> str:
+        return self._path
+
+    def get_source_stamp(self) -> str:
+        return library_hash()
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        locator = cls(py_func, py_file)
+        locator.ensure_cache_path()
+        return locator
+
+
+class _BlockFunctionImpl(CompileResultCacheImpl):
+    _locator_classes = [_LibraryLocator]
+
+
+class _BlockFunctionCache(FunctionCache):
+    _impl_class = _BlockFunctionImpl
+
+    @property
+    def directory(self) -> Path:
+        return self._impl.locator.directory

@@ -59,6 +59,10 @@ class NodePlan:
     ahead: list = field(default_factory=list)       # Ports of signals sent one frame ahead
     max_frame: int = 1
 
+    def block_classes(self) -> list:
+        """The block types whose compiled functions the kernel calls."""
+        return list(dict.fromkeys(info.cls for info in self.blocks))
+
 
 def frames_capacity(n: int, ratio: int) -> int:
     return -(-n // ratio)

@@ -47,7 +47,7 @@ class Session:
             ahead = [s for s in outputs if s in self.ahead]
             batched = [s for s in outputs if s in self.taps and s not in consumed_elsewhere]
             plan = plan_node(model, node, outputs, self.frame, ahead, batched, self.batch_samples)
-            kernel = load_kernel(plan.source)
+            kernel = load_kernel(plan.source, plan.block_classes())
             self.startup["compile_seconds"] += kernel.seconds
             self.startup["cached"] &= kernel.cached
             self.nodes[node] = Node(plan, kernel)

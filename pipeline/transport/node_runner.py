@@ -688,4 +688,4 @@ def build_node(plan, name: str) -> Node:
     outputs = plan.node_signals(name)
     ahead = [sig for sig in outputs if sig in plan.ahead]
     node_plan = plan_node(plan.model, name, outputs, plan.frame, ahead)
-    return Node(node_plan, load_kernel(node_plan.source))
+    return Node(node_plan, load_kernel(node_plan.source, node_plan.block_classes()))

@@ -1,0 +1,62 @@
+"""A block's compiled functions are compiled once per signature and kept on disk
+(pipeline.compiler.cache.cache_block_functions): a new graph of known block types, in a new
+process, compiles only its kernel's own code; an edit anywhere in the block library (whose
+helpers a block function inlines) compiles them again."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+PROBE = """
+import json, sys
+import pipeline.compiler.cache as cache
+if len(sys.argv) > 2:                      # as if a block file had been edited
+    cache.library_hash = lambda: sys.argv[2]
+from pipeline.validation import load_model
+from pipeline.runtime import Session
+session = Session(load_model(json.loads(sys.argv[1])))
+functions = {}
+for node in session.nodes.values():
+    for cls in node.plan.block_classes():
+        for name in cls.functions():
+            stats = cls.compiled_function(name).dispatcher.stats
+            functions[f"{cls.type}.{name}"] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
+print(json.dumps({"kernel_cached": session.startup["cached"], "functions": functions}))
+"""
+
+
+def graph(order: list[str]) -> dict:
+    """A chain of the same three block types; `order` wires them differently (another kernel)."""
+    blocks = {"ref": {"type": "sine_wave", "frequency": 2.0}, "g": {"type": "gain", "gain": 0.5},
+              "d": {"type": "unit_delay"}}
+    return {"graph": "chain_" + "_".join(order), "rate": 1000, "frame": 10, "blocks": blocks,
+            "wires": [" -> ".join(["ref"] + order)]}
+
+
+def probe(model: dict, cache_dir: Path, *extra) -> dict:
+    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache_dir))
+    out = subprocess.run([sys.executable, "-c", PROBE, json.dumps(model), *extra], cwd=ROOT, env=env,
+                         capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_a_new_graph_of_known_blocks_loads_their_functions_from_the_cache(tmp_path):
+    first = probe(graph(["g", "d"]), tmp_path)
+    assert not first["kernel_cached"]
+    assert first["functions"] and all(hits == 0 and misses >= 1 for hits, misses in first["functions"].values())
+    second = probe(graph(["d", "g"]), tmp_path)              # another kernel, the same blocks
+    assert not second["kernel_cached"]
+    assert second["functions"].keys() == first["functions"].keys()
+    assert all(hits >= 1 and misses == 0 for hits, misses in second["functions"].values()), second
+    # the files live under the library's hash
+    from pipeline.compiler.cache import library_hash
+    assert list((tmp_path / "functions" / library_hash()).rglob("*.nbi"))
+
+
+def test_an_edit_of_the_block_library_compiles_the_functions_again(tmp_path):
+    probe(graph(["g", "d"]), tmp_path)
+    edited = probe(graph(["d", "g"]), tmp_path, "0" * 20)
+    assert all(hits == 0 and misses >= 1 for hits, misses in edited["functions"].values()), edited
