@@ -26,7 +26,7 @@ from .recording.writer import Recorder
 from .registry import load_library
 from .runtime import Result, Session
 from .runtime.pacing import LiveOptions
-from .validation import Model, validate
+from .validation import Model, simulation_frame, validate
 
 
 @dataclass
@@ -80,12 +80,12 @@ def replay_run_info(recording, rec: Recording, graph, maps, set_args, speed) -> 
 def run_replay(plan: ReplayPlan, rec: Recording, speed: float | None = None, frame: int | None = None,
                record_to=None, run_info: dict | None = None, listeners=()) -> ReplayResult:
     """Run a planned replay (with the recorded parameter changes) and compare its outputs with
-    the recording. frame: samples per frame (default: the graph's; as fast as possible on one
-    node, 0.5 s of samples; results never depend on it); listeners: more runtime Listeners
+    the recording. frame: samples per frame (default: the graph's when paced, else the run's
+    own, `simulation_frame`; results never depend on it); listeners: more runtime Listeners
     (a progress bar)."""
     model = plan.model
-    if frame is None and speed is None and len(model.nodes) == 1:
-        frame = max(model.frame, int(round(0.5 * model.base_rate)))
+    if frame is None and speed is None:
+        frame = simulation_frame(model, plan.samples)
     taps = model.signals()
     recorder = None
     if record_to is not None:

@@ -21,7 +21,7 @@ from .transport.launcher import run_over_zenoh
 from .block import RunContext
 from .signals import SignalWatch, terminate_on_sigterm
 from .runtime.pacing import LiveOptions
-from .validation import Model, load_model, parse_change
+from .validation import Model, load_model, parse_change, simulation_frame
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes or
 #: the run is live (so that `rehabflow status`, `tap`, `estop` and `arm` reach it from another
@@ -132,11 +132,13 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
     wanted = set(saved) | set(recorder.taps if recorder else []) | set(viewer.taps if viewer else [])
     kept = [s for s in all_signals if s in wanted]
     where = _placement(model, placement, options.live)
+    # a simulation runs in a frame of its own (no result depends on it); a live run in the graph's
+    run_frame = frame or (model.frame if options.live else simulation_frame(model, samples))
     ticker = SampleProgress(lambda done: progress(done / samples)) if progress and samples else None
     others = [listener for listener in (viewer, ticker, *listeners) if listener is not None]
     if where == "in-process":
         try:
-            session = Session(model, taps=kept, frame=frame)
+            session = Session(model, taps=kept, frame=run_frame)
         except BaseException:         # nothing ran: an empty recording file is no recording
             if recorder is not None:
                 recorder.discard()
@@ -152,7 +154,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
         result, launcher = run_over_zenoh(
             model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
-            frame_option=frame, threads=where == "threads", live=options, listeners=others,
+            frame_option=run_frame, threads=where == "threads", live=options, listeners=others,
             controls=run_context, keep=bool(save or taps))
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))

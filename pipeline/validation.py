@@ -743,6 +743,29 @@ def ahead_signals(model: Model, frame: int) -> set:
     return out
 
 
+#: a run that is not live, given no --frame, runs in frames of about this much sample clock: the
+#: costs paid per frame (the frame loop, listeners, the hops between nodes) vanish beside the
+#: kernels', and no result depends on the frame
+SIMULATION_FRAME_SECONDS = 1.0
+#: ... and at most this much memory in the frames of all signals (a tap keeps a frame of each)
+SIMULATION_FRAME_BYTES = 64 << 20
+
+
+def simulation_frame(model: Model, samples: int) -> int:
+    """The frame a run that is not live uses unless told: the graph's frame times the largest
+    whole number that keeps it within SIMULATION_FRAME_SECONDS and the run's length, the frames
+    of every signal within SIMULATION_FRAME_BYTES, and every delay that sends its frame ahead
+    to another node (how feedback crosses nodes) still a frame ahead (`sends_ahead`)."""
+    limit = min(SIMULATION_FRAME_SECONDS * model.base_rate, samples)
+    bytes_per_sample = sum(info.out_widths[o.name] * np.dtype(info.out_dtypes[o.name]).itemsize
+                           / model.ratio(info.name) for info in model.blocks.values() for o in info.outputs)
+    if bytes_per_sample:
+        limit = min(limit, SIMULATION_FRAME_BYTES / bytes_per_sample)
+    for src in ahead_signals(model, model.frame):
+        limit = min(limit, model.blocks[src[0]].inst.lookahead() * model.ratio(src[0]))
+    return model.frame * max(1, int(limit // model.frame))
+
+
 # ---------------------------------------------------------------------------- views
 def _view_ports(flat: FlatGraph, blocks: dict, errors: Diagnostics) -> None:
     """Each signal of a `views:` entry is an output of its block (its only one, if the view

@@ -90,8 +90,11 @@ def run_summary(report, show_taps: bool) -> list[str]:
     model, result = report.model, report.result
     kernels = report.kernels
     kernel = "from cache" if kernels["cached"] else f"compiled in {kernels['compile_seconds']:.1f} s"
+    frame = f"frame {report.frame}"
+    if report.frame != model.frame:
+        frame += f", the simulation's own (the graph's: {model.frame}; --frame sets it)"
     lines = [f"{model.name}: {result.samples} samples ({report.simulated_seconds:g} s at {model.base_rate:g} Hz, "
-             f"frame {report.frame}) in {result.seconds:.3f} s = {report.speed:,.0f}× real time; "
+             f"{frame}) in {result.seconds:.3f} s = {report.speed:,.0f}× real time; "
              f"start-up {report.startup_seconds:.2f} s, kernels {kernel}"]
     if report.session:
         how = "threads of this process" if report.placement == "threads" else "processes"

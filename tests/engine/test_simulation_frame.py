@@ -1,0 +1,78 @@
+"""A run that is not live chooses its own frame (pipeline.validation.simulation_frame): as long
+as a second of sample clock, the run, the frames' memory and the delays carrying feedback
+between nodes allow; a live run and --frame keep theirs; no result changes."""
+import numpy as np
+import pytest
+
+from pipeline import validation
+from pipeline.cli.running import run_summary
+from pipeline.runner import run
+from pipeline.validation import load_model, simulation_frame
+
+
+def chain(frame=10) -> dict:
+    return {"graph": "chain", "rate": 1000, "frame": frame,
+            "blocks": {"ref": {"type": "sine_wave", "frequency": 3.0},
+                       "err": {"type": "sum", "signs": "+-"},
+                       "ctrl": {"type": "gain", "gain": 0.5},
+                       "back": {"type": "unit_delay"}},
+            "wires": ["ref -> err.in1", "err -> ctrl -> back -> err.in2"]}
+
+
+def split_loop(delay: int) -> dict:
+    """The loop over two nodes, carried from b back to a by a delay of `delay` samples."""
+    g = chain()
+    g["blocks"]["back"] = {"type": "delay", "length": delay}
+    g["nodes"] = {"a": ["ref", "err"], "b": ["ctrl", "back"]}
+    return g
+
+
+def test_a_simulation_frame_is_a_second_of_whole_graph_frames_or_the_run():
+    model = load_model(chain(frame=7))
+    assert simulation_frame(model, 60_000) == 7 * (1000 // 7)     # 994: a second, in graph frames
+    assert simulation_frame(model, 300) == 294                      # never past the run
+    assert simulation_frame(model, 3) == 7                          # never below the graph's frame
+
+
+def test_the_frames_memory_bounds_it(monkeypatch):
+    model = load_model(chain())
+    per_sample = 4 * 8          # four float64 outputs of width 1, each with a frame of its own
+    monkeypatch.setattr(validation, "SIMULATION_FRAME_BYTES", 200 * per_sample)
+    assert simulation_frame(model, 60_000) == 200
+
+
+def test_a_delay_carrying_feedback_between_nodes_bounds_it():
+    model = load_model(split_loop(delay=30))
+    assert simulation_frame(model, 60_000) == 30          # the delay still sends a frame ahead
+    # and validation accepts that frame: the loop still crosses through the delay
+    assert set(load_model(split_loop(delay=30), frame=30).nodes) == {"a", "b"}
+
+
+def test_a_simulation_runs_in_its_own_frame_and_its_results_are_the_graphs_frames():
+    own = run(chain(), duration=3.0, save=None, taps=["back.out", "err.out"])
+    given = run(chain(), duration=3.0, frame=10, taps=["back.out", "err.out"])
+    assert (own.frame, given.frame) == (1000, 10)
+    for name in ("back.out", "err.out"):
+        assert np.array_equal(own.result.signals[name], given.result.signals[name]), name
+    assert "frame 1000, the simulation's own (the graph's: 10; --frame sets it)" in run_summary(own, False)[0]
+    assert "frame 10)" in run_summary(given, False)[0]
+
+
+def test_a_split_simulation_in_one_process_is_bounded_by_its_feedback_delay():
+    own = run(split_loop(delay=40), duration=1.0, placement="in-process", taps=["back.out"])
+    graph_frame = run(split_loop(delay=40), duration=1.0, frame=10, placement="in-process", taps=["back.out"])
+    assert own.frame == 40
+    assert np.array_equal(own.result.signals["back.out"], graph_frame.result.signals["back.out"])
+
+
+def test_a_paced_run_keeps_the_graphs_frame():
+    paced = run(chain(), duration=0.2, speed=20.0, placement="in-process")
+    assert paced.frame == 10
+
+
+@pytest.mark.parametrize("frame", [41, 1000])
+def test_a_frame_longer_than_the_feedback_delay_is_refused_naming_it(frame):
+    from pipeline.errors import UserError
+    with pytest.raises(UserError) as info:
+        run(split_loop(delay=40), duration=1.0, frame=frame, placement="in-process")
+    assert "the delay 'back' knows 40 samples ahead" in info.value.render()
