@@ -754,8 +754,9 @@ SIMULATION_FRAME_BYTES = 64 << 20
 def simulation_frame(model: Model, samples: int) -> int:
     """The frame a run that is not live uses unless told: the graph's frame times the largest
     whole number that keeps it within SIMULATION_FRAME_SECONDS and the run's length, the frames
-    of every signal within SIMULATION_FRAME_BYTES, and every delay that sends its frame ahead
-    to another node (how feedback crosses nodes) still a frame ahead (`sends_ahead`)."""
+    of every signal within SIMULATION_FRAME_BYTES, every delay that sends its frame ahead to
+    another node (how feedback crosses nodes) still a frame ahead (`sends_ahead`), and every
+    block's `longest_frame`."""
     limit = min(SIMULATION_FRAME_SECONDS * model.base_rate, samples)
     bytes_per_sample = sum(info.out_widths[o.name] * np.dtype(info.out_dtypes[o.name]).itemsize
                            / model.ratio(info.name) for info in model.blocks.values() for o in info.outputs)
@@ -763,6 +764,9 @@ def simulation_frame(model: Model, samples: int) -> int:
         limit = min(limit, SIMULATION_FRAME_BYTES / bytes_per_sample)
     for src in ahead_signals(model, model.frame):
         limit = min(limit, model.blocks[src[0]].inst.lookahead() * model.ratio(src[0]))
+    for info in model.blocks.values():
+        if info.inst.longest_frame() is not None:
+            limit = min(limit, info.inst.longest_frame() * model.ratio(info.name))
     return model.frame * max(1, int(limit // model.frame))
 
 

@@ -61,6 +61,9 @@ class AnalogOut(DaqBlock):
             raise ParamError("safe", f"expected volts (one value, or one per channel), got {self.p.safe!r}",
                              "e.g. safe: 0.0") from None
 
+    def longest_frame(self) -> int:
+        return self.p.latency           # the next frame's values are due D ticks after this one's
+
     def live_check(self, ctx):
         if self.p.safe is None:
             raise ParamError("safe", "analog_out drives an actuator, and no safe value is declared",

@@ -76,3 +76,15 @@ def test_a_frame_longer_than_the_feedback_delay_is_refused_naming_it(frame):
     with pytest.raises(UserError) as info:
         run(split_loop(delay=40), duration=1.0, frame=frame, placement="in-process")
     assert "the delay 'back' knows 40 samples ahead" in info.value.render()
+
+
+@pytest.mark.parametrize("latency", [100, 300, 30])
+def test_an_analogue_output_bounds_it_by_its_latency(latency):
+    # the valves' card runs D ticks ahead of its writes: a frame longer than D ticks would need
+    # values not computed yet; a graph frame already longer stays (the device refuses it)
+    model = load_model("graphs/reach_to_grasp.yaml",
+                       set_args=["reach_hardware=subsystems/arm_daq.yaml", f"daq_latency={latency}"])
+    outputs = [b for b in model.blocks.values() if b.cls.type == "analog_out"]
+    assert outputs and model.frame == 100
+    ticks = min(latency * model.ratio(b.name) for b in outputs)      # base samples
+    assert simulation_frame(model, 10 ** 6) == max(100, min(ticks, 2000) // 100 * 100)
