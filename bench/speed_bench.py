@@ -134,7 +134,7 @@ def split(tree: Path, rounds: int, scratch: Path) -> None:
     for graph in (CHAIN3, str(feedback)):
         ratios, starts = [], []
         for r in range(rounds):
-            one, _ = cli(tree, ["run", graph, "--duration", "600", "--placement", "in-process"], cache)
+            one, _ = cli(tree, ["run", graph, "--duration", "600", "--in-process"], cache)
             three, wall = cli(tree, ["run", graph, "--duration", "600"], cache)
             ratios.append(one["loop"] / three["loop"])
             starts.append(three["startup"])

@@ -21,7 +21,7 @@ from .transport.launcher import run_over_zenoh
 from .block import RunContext
 from .signals import SignalWatch, terminate_on_sigterm
 from .runtime.pacing import LiveOptions
-from .validation import Model, load_model, parse_change, simulation_frame
+from .validation import Model, load_model, parse_change, simulation_frame, validate
 
 #: where the nodes of a run go: "auto" = a process per node if the graph has several nodes or
 #: the run is live (so that `rehabflow status`, `tap`, `estop` and `arm` reach it from another
@@ -151,8 +151,10 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
         if isinstance(graph, (dict, Model)):
             raise UserError("a graph given in memory runs in this process only: its nodes' processes "
                             "read the graph file", hint="write it to a file, or use placement='in-process'")
+        # the nodes load the graph with --frame: the launcher's model must be the one they hash
+        framed = model if run_frame == model.frame else validate(model.flat.with_frame(run_frame))
         result, launcher = run_over_zenoh(
-            model, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
+            framed, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
             frame_option=run_frame, threads=where == "threads", live=options, listeners=others,
             controls=run_context, keep=bool(save or taps))

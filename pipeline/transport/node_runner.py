@@ -391,7 +391,8 @@ class NodeRunner(Participant):
         go out in tap bundles of up to BUNDLE_SECONDS of windows. An observer that joined
         answers: its `taps` queryable is declared before its liveliness token."""
         wanted = set()
-        for (kind, name) in self.membership.members:
+        mine = {output.name for output in self.outputs}
+        for (kind, name), member in self.membership.members.items():
             if kind != "observer":
                 continue
             key = keys.service_key(self.session_id, kind, name, "taps")
@@ -399,8 +400,10 @@ class NodeRunner(Participant):
             if not replies:
                 raise _Failed(f"node '{self.name}': observer '{name}' did not say which signals it collects "
                               f"(no answer on {key} within {TAPS_TIMEOUT:g} s)")
-            for body in replies:
-                wanted.update(str(signal) for signal in body.get("signals", ()))
+            collects = {str(signal) for body in replies for signal in body.get("signals", ())} & mine
+            if not collects:      # it gets no frame of this node, so it cannot fall behind on them
+                self.credit_from.remove(member)
+            wanted |= collects
         bundled = [output for output in self.outputs if output.name in wanted]
         if not bundled:
             return

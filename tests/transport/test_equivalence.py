@@ -144,3 +144,32 @@ def test_feedback_across_processes(tx, graph_file, tmp_path):
     assert proc.returncode == 0, proc.stderr
     saved = np.load(out)
     assert tx.same_signals({k: saved[k] for k in saved.files if "@" not in k}, reference) == ""
+
+
+def test_a_split_simulation_in_its_own_frame_gives_the_in_process_bytes(tx, graph_file, tmp_path):
+    samples = 2500                      # frames of 1000 samples (a second), the last of 500
+    reference = run_graph(feedforward(None), samples, frame=13)
+    out = tmp_path / "own.npz"
+    proc = tx.cli("run", graph_file(feedforward(SPLITS[4])), "--duration", samples / RATE, "--save", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "frame 1000, the simulation's own (the graph's: 10" in proc.stdout
+    saved = np.load(out)
+    assert tx.same_signals({k: saved[k] for k in saved.files if "@" not in k}, reference) == ""
+
+
+def test_a_split_loop_runs_in_frames_its_delay_allows(tx, graph_file, tmp_path):
+    reference = run_graph(feedback(None), SAMPLES, frame=5)
+    out = tmp_path / "loop.npz"
+    proc = tx.cli("run", graph_file(feedback(LOOP_SPLITS[4])), "--duration", SAMPLES / RATE, "--save", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "frame 10)" in proc.stdout          # the delay of 16 samples: one graph frame of 10
+    saved = np.load(out)
+    assert tx.same_signals({k: saved[k] for k in saved.files if "@" not in k}, reference) == ""
+
+
+def test_a_split_run_that_collects_nothing_outlasts_the_credit(tx, graph_file):
+    # 100 windows, more than a producer may run ahead of its readers (CREDIT_WINDOWS = 64): the
+    # launcher's observer gets no frame, so it must not be one of the readers that give credit
+    proc = tx.cli("run", graph_file(feedforward(SPLITS[4])), "--duration", 1.0, "--frame", 10, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "1000 samples" in proc.stdout
