@@ -107,7 +107,14 @@ def load_model(source, *, set_args=None, profile=None, frame=None, variables=Non
                       errors=errors)
     if frame is not None:
         flat = flat.with_frame(frame)
-    return validate(flat, errors)
+    model = validate(flat, errors)
+    if frame is not None and frame * bytes_per_sample(model) > FRAME_BYTES_LIMIT:
+        longest = int(FRAME_BYTES_LIMIT // bytes_per_sample(model))
+        raise UserError(f"--frame {frame}: a frame of every signal of '{model.name}' would take "
+                        f"{frame * bytes_per_sample(model) / 2 ** 30:.1f} GB", loc=Loc("--frame"),
+                        allowed=f"--frame ≤ {longest} ({FRAME_BYTES_LIMIT >> 30} GB of frames)",
+                        hint="a simulation needs no --frame: it chooses its own")
+    return model
 
 
 def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:
@@ -749,6 +756,14 @@ def ahead_signals(model: Model, frame: int) -> set:
 SIMULATION_FRAME_SECONDS = 1.0
 #: ... and at most this much memory in the frames of all signals (a tap keeps a frame of each)
 SIMULATION_FRAME_BYTES = 64 << 20
+#: a --frame whose frames of all signals would take more is refused
+FRAME_BYTES_LIMIT = 1 << 30
+
+
+def bytes_per_sample(model: Model) -> float:
+    """The bytes one base-rate sample of every signal takes: a frame of all of them is this × frame."""
+    return sum(info.out_widths[o.name] * np.dtype(info.out_dtypes[o.name]).itemsize / model.ratio(info.name)
+               for info in model.blocks.values() for o in info.outputs)
 
 
 def simulation_frame(model: Model, samples: int) -> int:
@@ -758,10 +773,8 @@ def simulation_frame(model: Model, samples: int) -> int:
     another node (how feedback crosses nodes) still a frame ahead (`sends_ahead`), and every
     block's `longest_frame`."""
     limit = min(SIMULATION_FRAME_SECONDS * model.base_rate, samples)
-    bytes_per_sample = sum(info.out_widths[o.name] * np.dtype(info.out_dtypes[o.name]).itemsize
-                           / model.ratio(info.name) for info in model.blocks.values() for o in info.outputs)
-    if bytes_per_sample:
-        limit = min(limit, SIMULATION_FRAME_BYTES / bytes_per_sample)
+    if bytes_per_sample(model):
+        limit = min(limit, SIMULATION_FRAME_BYTES / bytes_per_sample(model))
     for src in ahead_signals(model, model.frame):
         limit = min(limit, model.blocks[src[0]].inst.lookahead() * model.ratio(src[0]))
     for info in model.blocks.values():

@@ -88,3 +88,14 @@ def test_an_analogue_output_bounds_it_by_its_latency(latency):
     assert outputs and model.frame == 100
     ticks = min(latency * model.ratio(b.name) for b in outputs)      # base samples
     assert simulation_frame(model, 10 ** 6) == max(100, min(ticks, 2000) // 100 * 100)
+
+
+def test_a_frame_too_large_for_memory_is_refused_saying_how_large_it_may_be():
+    from pipeline.errors import UserError
+    with pytest.raises(UserError) as info:
+        load_model(chain(), frame=10 ** 9)              # 4 signals × 8 bytes × 10⁹: 30 GB
+    text = info.value.render()
+    longest = (1 << 30) // (4 * 8)
+    assert "--frame 1000000000: a frame of every signal of 'chain' would take 29.8 GB" in text
+    assert f"--frame ≤ {longest}" in text
+    assert load_model(chain(), frame=longest).frame == longest
