@@ -162,7 +162,7 @@ def hand_anatomy(params) -> dict:
     return _anatomy(int(params.seed), grasp, release, flexor, extensor)
 
 
-@compiled_helper
+@compiled_helper(cache=True)        # also called from Python, by data()
 def _smoothstep(x):
     """S(x) = 3x² − 2x³ on [0, 1], 0 below, 1 above: recruitment from threshold to saturation."""
     if x <= 0.0:

@@ -14,14 +14,14 @@ TABLE2_BETA = (2.41e-8, -0.0294, 0.0023, -6.98e-6, 1.56e-8)
 TABLE2_KNOT = 150.0
 
 
-@compiled_helper(inline=False)
+@compiled_helper(inline=False, cache=True)     # also called from Python, by check_recruitment
 def spline(beta, knot, u):
     """The cubic spline of eq. 12 itself, without threshold or saturation."""
     d = u - knot
     return beta[0] * abs(d) ** 3 + beta[1] + beta[2] * u + beta[3] * u * u + beta[4] * u * u * u
 
 
-@compiled_helper(inline=False)
+@compiled_helper(inline=False, cache=True)     # also called from Python, by check_recruitment
 def spline_slope(beta, knot, u):
     """df/du of the spline: 3β1·|u − knot|·(u − knot) + β3 + 2β4·u + 3β5·u²."""
     d = u - knot

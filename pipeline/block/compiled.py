@@ -55,6 +55,7 @@ class Compiled:
         self.args = tuple(inspect.signature(self.python).parameters)
         self.dispatcher = njit(forceinline=True, **NUMBA_OPTIONS)(self.python)
         self.name = self.python.__name__
+        self._can_raise: bool | None = None
 
     def __set_name__(self, owner, name: str) -> None:
         self.name = name
@@ -63,7 +64,9 @@ class Compiled:
         return self.dispatcher
 
     def can_raise(self) -> bool:
-        return function_can_raise(self.python)
+        if self._can_raise is None:         # read once: every kernel's source asks, every start
+            self._can_raise = function_can_raise(self.python)
+        return self._can_raise
 
 
 def compiled(fn) -> Compiled:
