@@ -60,7 +60,7 @@ print(best)
 
 def cli(tree: Path, args: list[str], cache: Path) -> tuple[dict, float]:
     """Run `rehabflow ARGS` from a tree; the summary's figures and the command's wall time."""
-    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache))
+    env = _cache_env(cache)
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "pipeline.cli", *args], cwd=tree, env=env,
                           capture_output=True, text=True)
@@ -74,8 +74,14 @@ def cli(tree: Path, args: list[str], cache: Path) -> tuple[dict, float]:
     return figures, wall
 
 
+def _cache_env(cache: Path) -> dict:
+    """Every cache in `cache`: the kernels and block functions, and numba's own for the helpers
+    cached beside their source (`compiled_helper(cache=True)`), so that an empty one is cold."""
+    return dict(os.environ, REHABFLOW_CACHE_DIR=str(cache), NUMBA_CACHE_DIR=str(cache / "numba"))
+
+
 def kernel_speed(tree: Path, graph: str, frame: int, samples: int, cache: Path) -> float:
-    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache))
+    env = _cache_env(cache)
     out = subprocess.run([sys.executable, "-c", KERNEL_SPEED, graph, str(frame), str(samples)], cwd=tree,
                          env=env, capture_output=True, text=True, check=True).stdout
     return float(out.strip().splitlines()[-1])
