@@ -108,10 +108,11 @@ def load_model(source, *, set_args=None, profile=None, frame=None, variables=Non
     if frame is not None:
         flat = flat.with_frame(frame)
     model = validate(flat, errors)
-    if frame is not None and frame * bytes_per_sample(model) > FRAME_BYTES_LIMIT:
-        longest = int(FRAME_BYTES_LIMIT // bytes_per_sample(model))
+    per_sample = bytes_per_sample(model) if frame is not None else 0.0
+    if frame is not None and frame * per_sample > FRAME_BYTES_LIMIT:
+        longest = int(FRAME_BYTES_LIMIT // per_sample)
         raise UserError(f"--frame {frame}: a frame of every signal of '{model.name}' would take "
-                        f"{frame * bytes_per_sample(model) / 2 ** 30:.1f} GB", loc=Loc("--frame"),
+                        f"{frame * per_sample / 2 ** 30:.1f} GB", loc=Loc("--frame"),
                         allowed=f"--frame ≤ {longest} ({FRAME_BYTES_LIMIT >> 30} GB of frames)",
                         hint="a simulation needs no --frame: it chooses its own")
     return model
@@ -773,8 +774,9 @@ def simulation_frame(model: Model, samples: int) -> int:
     another node (how feedback crosses nodes) still a frame ahead (`sends_ahead`), and every
     block's `longest_frame`."""
     limit = min(SIMULATION_FRAME_SECONDS * model.base_rate, samples)
-    if bytes_per_sample(model):
-        limit = min(limit, SIMULATION_FRAME_BYTES / bytes_per_sample(model))
+    per_sample = bytes_per_sample(model)
+    if per_sample:
+        limit = min(limit, SIMULATION_FRAME_BYTES / per_sample)
     for src in ahead_signals(model, model.frame):
         limit = min(limit, model.blocks[src[0]].inst.lookahead() * model.ratio(src[0]))
     for info in model.blocks.values():
