@@ -198,6 +198,8 @@ class Launcher:
                 member.info = {"message": f"node '{name}' {why}"}
                 collector.failures.append((name, f"node '{name}' {why}"))
                 collector.journal.note(f"node '{name}' {why}")
+                if self.plan.live.live:      # stimulation stops now, saying why, before the stop below ends the run
+                    collector.connection.publish_control("estop", reason=f"node '{name}' {why}")
                 if collector.control.stop_now is None:
                     collector.control.stop_session(None, "failed", f"node '{name}' {why}")
         if collector.control.stop_now is not None or collector.state == "finished":

@@ -146,7 +146,8 @@ def test_a_node_of_the_session_dies(rehastim2):
     run.join()
     figure = stop_figure("a node dies (SIGKILL)", rehastim2, fault_at, run.events)
     stopped_cleanly(figure)
-    assert "node 'source' left the session" in figure.reason
+    # the launcher saw the process die, or a node saw its liveliness token go: whichever came first
+    assert "node 'source' died (SIGKILL)" in figure.reason or "node 'source' left the session" in figure.reason
 
 
 def test_stale_inputs_from_a_stopped_node(rehastim2):

@@ -221,10 +221,10 @@ class Stimulator:
             self._send_keep_alive()
 
     def _stop_condition(self) -> str | None:
+        if self.run.estop.is_set():      # first: when the run ends because of a fault, the fault is the reason
+            return self.run.estop.reason or "emergency stop"
         if self._stop_asked is not None:
             return self._stop_asked
-        if self.run.estop.is_set():
-            return self.run.estop.reason or "emergency stop"
         facts, now = self.facts, time.monotonic()
         if not facts.first_frame:            # the loop has not run a good frame yet: the gate is shut
             return None
