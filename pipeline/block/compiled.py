@@ -20,7 +20,8 @@ functions marked `@compiled_helper`. Linters are told that `@compiled` functions
 
 Each is compiled by numba once per signature, as a function of its own marked for LLVM to inline
 wherever it is called (`forceinline`): in the kernel it sees the pools' arrays directly (no call,
-no reference counting), and literal signal widths let LLVM unroll its loops. Compiled on its
+no reference counting), and literal signal widths let LLVM unroll its loops (it is linked as it
+was before numba's O3 passes, so it is optimised there once: `pipeline.block.inlining`). Compiled on its
 own, it is typed and lowered once for every graph that uses the block, and numba's on-disk cache
 keeps it for the next process (`pipeline.compiler.cache.cache_block_functions`). Inlining at
 numba's level instead (`inline="always"`) typed and lowered it again at every call site, inside
@@ -33,6 +34,10 @@ import inspect
 import textwrap
 
 from numba import njit
+
+from . import inlining
+
+inlining.install()        # the kernels link block functions unoptimised: LLVM optimises them in place
 
 #: the names a block's compiled functions may have, and what each is for
 FUNCTION_ROLES = {

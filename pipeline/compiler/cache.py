@@ -20,6 +20,7 @@ from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLoca
 import blocks
 
 from .. import block
+from ..block.inlining import KERNEL_MODULE_PREFIX
 from ..paths import cache_dir
 from . import kernel_support
 
@@ -42,7 +43,7 @@ def load_kernel(source: str, block_classes=()) -> Kernel:
     digest = hashlib.sha256(f"{sys.version}\n{source}".encode()).hexdigest()[:20]
     directory = cache_dir() / "kernels"
     directory.mkdir(parents=True, exist_ok=True)
-    name = f"rf_kernel_{digest}"
+    name = f"{KERNEL_MODULE_PREFIX}{digest}"
     path = directory / f"{name}.py"
     if not path.exists():
         # write once, atomically: rewriting would change the mtime numba's cache checks

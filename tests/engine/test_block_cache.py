@@ -1,7 +1,8 @@
 """A block's compiled functions are compiled once per signature and kept on disk
 (pipeline.compiler.cache.cache_block_functions): a new graph of known block types, in a new
 process, compiles only its kernel's own code; an edit anywhere in the block library (whose
-helpers a block function inlines) compiles them again."""
+helpers a block function inlines) compiles them again. The kernels link them as they were
+before numba's O3 passes (pipeline.block.inlining), whether just compiled or from the cache."""
 import json
 import os
 import subprocess
@@ -24,7 +25,18 @@ for node in session.nodes.values():
         for name in cls.functions():
             stats = cls.compiled_function(name).dispatcher.stats
             functions[f"{cls.type}.{name}"] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
-print(json.dumps({"kernel_cached": session.startup["cached"], "functions": functions}))
+linking = {}
+for node in session.nodes.values():
+    for cls in node.plan.block_classes():
+        for name in cls.functions():
+            for result in cls.compiled_function(name).dispatcher.overloads.values():
+                library = result.library
+                own = library.get_llvm_str()      # empty when loaded from the cache (machine code only)
+                linked = str(library._get_module_for_linking())
+                linking[f"{cls.type}.{name}"] = ["vector.body" in own, "vector.body" in linked]
+kernels = [result.library for node in session.nodes.values() for result in node.kernel.function.overloads.values()]
+print(json.dumps({"kernel_cached": session.startup["cached"], "functions": functions, "linking": linking,
+                  "kernel_copies": [hasattr(library, "module_before_o3") for library in kernels]}))
 """
 
 
@@ -60,3 +72,16 @@ def test_an_edit_of_the_block_library_compiles_the_functions_again(tmp_path):
     probe(graph(["g", "d"]), tmp_path)
     edited = probe(graph(["d", "g"]), tmp_path, "0" * 20)
     assert all(hits == 0 and misses >= 1 for hits, misses in edited["functions"].values()), edited
+
+
+def test_kernels_link_block_functions_as_they_were_before_numbas_o3_passes(tmp_path):
+    """Optimised alone, a block function's loops are vectorised for any width; the kernel must
+    get the function before that, to optimise it once with the widths it knows."""
+    compiled = probe(graph(["g", "d"]), tmp_path)
+    vectorised_alone = [name for name, (own, _) in compiled["linking"].items() if own]
+    assert vectorised_alone, compiled["linking"]          # the check below could not fail without one
+    assert not any(linked for _, linked in compiled["linking"].values()), compiled["linking"]
+    assert compiled["kernel_copies"] == [False]           # a kernel is linked into nothing: no copy kept
+    cached = probe(graph(["d", "g"]), tmp_path)           # the functions now come from the cache
+    assert all(hits >= 1 for hits, _ in cached["functions"].values())
+    assert not any(linked for _, linked in cached["linking"].values()), cached["linking"]

@@ -1,0 +1,61 @@
+"""Compiled functions reach the kernels unoptimised, so LLVM optimises them once, in place.
+
+A block function is a numba function of its own, marked `forceinline` (LLVM's `alwaysinline`),
+and a kernel links its module and inlines it; so with the helpers it calls. numba links the
+module it has already fully optimised (its O3 module passes), which ran on the function alone:
+loops over signal widths it did not know yet were vectorised or unrolled for any width, and
+after inlining LLVM cannot undo that. The reach-to-grasp kernel ran 10% slower than with the
+same functions inlined by numba itself (5.2 against 5.8 M samples/s).
+
+`install()` makes every numba library but a kernel keep a copy of its module as it was before
+those passes, and hand that copy to whatever links it (and to numba's on-disk cache, which
+stores the module for linking beside the machine code). Its own machine code is still the
+optimised one. A kernel is never linked into anything, so it keeps no copy (its cache entry
+stays small). This replaces two methods of numba's CPU code library, an internal API:
+tests/engine/test_block_cache.py checks the kernels are built this way; if a numba release
+renames them, nothing is replaced and the kernels are only slower.
+"""
+from __future__ import annotations
+
+from numba.core import codegen
+
+#: the generated kernels' module names begin with this (pipeline.compiler.cache.load_kernel)
+KERNEL_MODULE_PREFIX = "rf_kernel_"
+
+_Library = codegen.CPUCodeLibrary
+_numba_optimize_final_module = getattr(_Library, "_optimize_final_module", None)
+_numba_get_module_for_linking = getattr(_Library, "_get_module_for_linking", None)
+
+
+def is_kernel(library) -> bool:
+    """Whether the library holds a generated kernel (its functions' mangled names say their module)."""
+    external = codegen.ll.Linkage.external
+    return any(KERNEL_MODULE_PREFIX in fn.name for fn in library._final_module.functions
+               if not fn.is_declaration and fn.linkage == external)
+
+
+def _optimize_final_module(self):
+    if not is_kernel(self):
+        self.module_before_o3 = self._final_module.clone()
+    _numba_optimize_final_module(self)
+
+
+def _get_module_for_linking(self):
+    before = getattr(self, "module_before_o3", None)
+    if before is None or self._shared_module is not None:
+        return _numba_get_module_for_linking(self)
+    self._ensure_finalized()
+    optimised, self._final_module = self._final_module, before     # numba's own linkage fix-up, on the copy
+    try:
+        return _numba_get_module_for_linking(self)
+    finally:
+        self._final_module = optimised
+
+
+def install() -> bool:
+    """Replace the two methods of numba's CPU code library; False if it has no such methods."""
+    if _numba_optimize_final_module is None or _numba_get_module_for_linking is None:
+        return False
+    _Library._optimize_final_module = _optimize_final_module
+    _Library._get_module_for_linking = _get_module_for_linking
+    return True
