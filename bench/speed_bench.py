@@ -47,7 +47,7 @@ model = load_model(sys.argv[1], frame=int(sys.argv[2]))
 session = Session(model, taps=[])
 kernels = [node._kernel for node in session.nodes.values()]      # bound to each node's memory
 total, n, best = int(sys.argv[3]), model.frame, 0.0
-for _ in range(5):
+for _ in range(15):      # the best: a neighbour on the shared host slows some repetitions by a third
     session.reset()
     start = time.thread_time()
     for k in range(0, total, n):
@@ -103,12 +103,14 @@ def cold_start(trees: dict, rounds: int, scratch: Path) -> None:
 
 
 def kernels(trees: dict, rounds: int, scratch: Path) -> None:
-    print("2. kernel speed, frames of 2,000 samples, best of 5 (M samples/s):", flush=True)
+    print("2. kernel speed, frames of 2,000 samples, best of 15 per process (M samples/s):", flush=True)
     for graph, samples in ((MAIN_JOB, 40_000), ("graphs/emg_intent.yaml", 400_000)):
         rows = {name: [] for name in trees}
         for r in range(rounds):
             for name, tree in (trees.items() if r % 2 == 0 else reversed(trees.items())):
                 rows[name].append((kernel_speed(tree, graph, 2000, samples, scratch / f"warm-{name}") / 1e6,))
+        print(f"   {graph}, every round: " + "; ".join(f"{name} " + ", ".join(f"{row[0]:.2f}" for row in values)
+                                                  for name, values in rows.items()), flush=True)
         _ratios(rows, [graph], fmt="{:.2f}")
 
 

@@ -23,7 +23,7 @@ wherever it is called (`forceinline`): in the kernel it sees the pools' arrays d
 no reference counting), and literal signal widths let LLVM unroll its loops (it is linked as it
 was before numba's O3 passes, so it is optimised there once: `pipeline.block.inlining`). Compiled on its
 own, it is typed and lowered once for every graph that uses the block, and numba's on-disk cache
-keeps it for the next process (`pipeline.compiler.cache.cache_block_functions`). Inlining at
+keeps it for the next process (`pipeline.block.function_cache`). Inlining at
 numba's level instead (`inline="always"`) typed and lowered it again at every call site, inside
 one huge function: the reach-to-grasp kernel's compile grew much faster than its block count.
 """
@@ -36,8 +36,9 @@ import textwrap
 from numba import njit
 
 from . import inlining
+from .function_cache import use_library_cache
 
-inlining.install()        # the kernels link block functions unoptimised: LLVM optimises them in place
+inlining.install()        # the kernels link compiled functions unoptimised: LLVM optimises them in place
 
 #: the names a block's compiled functions may have, and what each is for
 FUNCTION_ROLES = {
@@ -85,13 +86,17 @@ def compiled_helper(fn=None, *, inline: bool = True, cache: bool = False):
     inline=True (the default): numba inlines it into its caller, like the block functions: for
     small helpers on the per-sample path. inline=False: compiled once as a function of its own
     (LLVM still inlines it where it pays), for large ones whose inlining would cost compile time.
-    cache=True: numba's on-disk cache, for helpers called from Python at load time."""
+    cache=True: the block functions' on-disk cache (function_cache.py), for helpers called from
+    Python at load time (the kernels get them through the block functions' cache anyway)."""
     def mark(function):
         python = getattr(function, "py_func", function)
-        options = dict(NUMBA_OPTIONS, cache=cache)
+        options = dict(NUMBA_OPTIONS)
         if inline:
             options["inline"] = "always"
-        return njit(**options)(python)
+        dispatcher = njit(**options)(python)
+        if cache:
+            use_library_cache(dispatcher)
+        return dispatcher
     return mark if fn is None else mark(fn)
 
 

@@ -5,7 +5,6 @@ on its own, so that a new graph (or the next test) compiles only its kernel's ow
 """
 from __future__ import annotations
 
-import functools
 import hashlib
 import importlib.util
 import os
@@ -15,14 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from numba import types
-from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
-import blocks
-
-from .. import block
+from ..block.function_cache import use_library_cache
 from ..block.inlining import KERNEL_MODULE_PREFIX
 from ..paths import cache_dir
-from . import kernel_support
 
 @dataclass
 class Kernel:
@@ -65,70 +60,10 @@ def load_kernel(source: str, block_classes=()) -> Kernel:
     return Kernel(fn, path, cached, seconds)
 
 
-@functools.lru_cache(maxsize=1)
-def library_hash() -> str:
-    """A hash of the whole block library's source, of the block contract and of the kernel
-    helpers: part of every cache key, so editing a block or any helper it imports never reuses
-    a stale kernel."""
-    digest = hashlib.sha256()
-    files = sorted(p for root in blocks.__path__ for p in Path(root).rglob("*.py"))
-    files += sorted(Path(block.__file__).parent.glob("*.py")) + [Path(kernel_support.__file__)]
-    for path in files:
-        digest.update(str(path.name).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:20]
-
-
 # ------------------------------------------------------------------ block functions
 def cache_block_functions(block_classes) -> None:
     """Give every @compiled function of these block classes numba's on-disk cache, in this
     cache directory: compiled once per signature, for any graph and any later process."""
     for cls in block_classes:
         for name in cls.functions():
-            dispatcher = cls.compiled_function(name).dispatcher
-            cache = dispatcher._cache          # numba's Dispatcher.enable_caching sets the same
-            if not isinstance(cache, _BlockFunctionCache) or cache.directory != _functions_dir():
-                dispatcher._cache = _BlockFunctionCache(dispatcher.py_func)
-
-
-def _functions_dir() -> Path:
-    return cache_dir() / "functions" / library_hash()
-
-
-class _LibraryLocator(_CacheLocator):
-    """Where numba caches a block function: a folder named by the block library's hash. numba's
-    own locators check only the function's own file for changes, but a block function inlines
-    helpers from other files: any edit of the library starts a new folder."""
-
-    def __init__(self, py_func, py_file):
-        self._py_file = py_file
-        self._lineno = py_func.__code__.co_firstlineno
-        self.directory = _functions_dir()
-        self._path = str(self.directory / self.get_suitable_cache_subpath(py_file))
-
-    def get_cache_path(self) -> str:
-        return self._path
-
-    def get_source_stamp(self) -> str:
-        return library_hash()
-
-    def get_disambiguator(self) -> str:
-        return str(self._lineno)
-
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        locator = cls(py_func, py_file)
-        locator.ensure_cache_path()
-        return locator
-
-
-class _BlockFunctionImpl(CompileResultCacheImpl):
-    _locator_classes = [_LibraryLocator]
-
-
-class _BlockFunctionCache(FunctionCache):
-    _impl_class = _BlockFunctionImpl
-
-    @property
-    def directory(self) -> Path:
-        return self._impl.locator.directory
+            use_library_cache(cls.compiled_function(name).dispatcher)

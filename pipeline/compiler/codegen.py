@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numba
 
 from ..block import port_arg
-from .cache import library_hash
+from ..block.function_cache import library_hash
 
 if TYPE_CHECKING:
     from .plan import NodePlan

@@ -12,7 +12,7 @@ import numpy as np
 from ..block import ParamError
 from ..errors import Diagnostic, UserError
 from ..paths import cache_dir
-from .cache import library_hash
+from ..block.function_cache import library_hash
 from ..validation import Model, sends_ahead
 from .binding import bind_block, placeholder_shape
 from .codegen import generate_source

@@ -7,15 +7,18 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
 PROBE = """
 import json, sys
-import pipeline.compiler.cache as cache
+import pipeline.block.function_cache as function_cache
 if len(sys.argv) > 2:                      # as if a block file had been edited
-    cache.library_hash = lambda: sys.argv[2]
+    function_cache.library_hash = lambda: sys.argv[2]
 from pipeline.validation import load_model
 from pipeline.runtime import Session
 session = Session(load_model(json.loads(sys.argv[1])))
@@ -64,7 +67,7 @@ def test_a_new_graph_of_known_blocks_loads_their_functions_from_the_cache(tmp_pa
     assert second["functions"].keys() == first["functions"].keys()
     assert all(hits >= 1 and misses == 0 for hits, misses in second["functions"].values()), second
     # the files live under the library's hash
-    from pipeline.compiler.cache import library_hash
+    from pipeline.block.function_cache import library_hash
     assert list((tmp_path / "functions" / library_hash()).rglob("*.nbi"))
 
 
@@ -85,3 +88,31 @@ def test_kernels_link_block_functions_as_they_were_before_numbas_o3_passes(tmp_p
     cached = probe(graph(["d", "g"]), tmp_path)           # the functions now come from the cache
     assert all(hits >= 1 for hits, _ in cached["functions"].values())
     assert not any(linked for _, linked in cached["linking"].values()), cached["linking"]
+
+
+HELPER_PROBE = """
+import numpy as np
+from blocks.plant.recruitment import TABLE2_BETA, TABLE2_KNOT, spline
+value = spline(np.array(TABLE2_BETA), TABLE2_KNOT, 200.0)
+print(value, sum(spline.stats.cache_hits.values()), sum(spline.stats.cache_misses.values()))
+"""
+
+
+def test_a_helper_called_from_python_is_cached_with_the_block_functions(tmp_path):
+    """compiled_helper(cache=True): kept under the library's hash in rehabflow's cache folder
+    (an edit of another file it inlines starts a new folder), never beside the source."""
+    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(tmp_path))
+    env.pop("NUMBA_CACHE_DIR", None)
+    began = time.time()
+    runs = [subprocess.run([sys.executable, "-c", HELPER_PROBE], cwd=ROOT, env=env, capture_output=True,
+                           text=True, check=True).stdout.split() for _ in range(2)]
+    from blocks.plant.recruitment import TABLE2_BETA, TABLE2_KNOT
+    from pipeline.block.function_cache import library_hash
+    d = 200.0 - TABLE2_KNOT             # eq. 12 by hand
+    b = TABLE2_BETA
+    assert float(runs[0][0]) == pytest.approx(b[0] * abs(d) ** 3 + b[1] + b[2] * 200.0 + b[3] * 200.0 ** 2
+                                              + b[4] * 200.0 ** 3, rel=1e-12)
+    assert runs[0][1:] == ["0", "1"] and runs[1][1:] == ["1", "0"]      # compiled, then loaded
+    assert list((tmp_path / "functions" / library_hash()).rglob("recruitment.spline-*.nbi"))
+    beside_the_source = [p for p in (ROOT / "blocks").rglob("recruitment.spline-*.nbi") if p.stat().st_mtime >= began]
+    assert not beside_the_source
