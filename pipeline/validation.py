@@ -753,8 +753,10 @@ def ahead_signals(model: Model, frame: int) -> set:
 
 #: a run that is not live, given no --frame, runs in frames of about this much sample clock: the
 #: costs paid per frame (the frame loop, listeners, the hops between nodes) vanish beside the
-#: kernels', and no result depends on the frame
-SIMULATION_FRAME_SECONDS = 1.0
+#: kernels', and no result depends on the frame. Ten seconds, not one: a hop between two node
+#: processes costs about 0.2 ms of CPU per frame (zenoh, encoding, credit), and the 3-node chain
+#: of tests/transport split over processes ran at 23% of one process in 1 s frames, 48% in 10 s
+SIMULATION_FRAME_SECONDS = 10.0
 #: ... and at most this much memory in the frames of all signals (a tap keeps a frame of each)
 SIMULATION_FRAME_BYTES = 64 << 20
 #: a --frame whose frames of all signals would take more is refused

@@ -1,5 +1,5 @@
 """A run that is not live chooses its own frame (pipeline.validation.simulation_frame): as long
-as a second of sample clock, the run, the frames' memory and the delays carrying feedback
+as ten seconds of sample clock, the run, the frames' memory and the delays carrying feedback
 between nodes allow; a live run and --frame keep theirs; no result changes."""
 import numpy as np
 import pytest
@@ -27,9 +27,10 @@ def split_loop(delay: int) -> dict:
     return g
 
 
-def test_a_simulation_frame_is_a_second_of_whole_graph_frames_or_the_run():
+def test_a_simulation_frame_is_ten_seconds_of_whole_graph_frames_or_the_run():
     model = load_model(chain(frame=7))
-    assert simulation_frame(model, 60_000) == 7 * (1000 // 7)     # 994: a second, in graph frames
+    assert validation.SIMULATION_FRAME_SECONDS == 10.0
+    assert simulation_frame(model, 60_000) == 7 * (10_000 // 7)   # 9996: ten seconds, in graph frames
     assert simulation_frame(model, 300) == 294                      # never past the run
     assert simulation_frame(model, 3) == 7                          # never below the graph's frame
 
@@ -49,12 +50,12 @@ def test_a_delay_carrying_feedback_between_nodes_bounds_it():
 
 
 def test_a_simulation_runs_in_its_own_frame_and_its_results_are_the_graphs_frames():
-    own = run(chain(), duration=3.0, save=None, taps=["back.out", "err.out"])
-    given = run(chain(), duration=3.0, frame=10, taps=["back.out", "err.out"])
-    assert (own.frame, given.frame) == (1000, 10)
+    own = run(chain(), duration=25.0, save=None, taps=["back.out", "err.out"])
+    given = run(chain(), duration=25.0, frame=10, taps=["back.out", "err.out"])
+    assert (own.frame, given.frame) == (10_000, 10)        # frames of 10 s, the last of 5 s
     for name in ("back.out", "err.out"):
         assert np.array_equal(own.result.signals[name], given.result.signals[name]), name
-    assert "frame 1000, the simulation's own (the graph's: 10; --frame sets it)" in run_summary(own, False)[0]
+    assert "frame 10000, the simulation's own (the graph's: 10; --frame sets it)" in run_summary(own, False)[0]
     assert "frame 10)" in run_summary(given, False)[0]
 
 
@@ -87,7 +88,8 @@ def test_an_analogue_output_bounds_it_by_its_latency(latency):
     outputs = [b for b in model.blocks.values() if b.cls.type == "analog_out"]
     assert outputs and model.frame == 100
     ticks = min(latency * model.ratio(b.name) for b in outputs)      # base samples
-    assert simulation_frame(model, 10 ** 6) == max(100, min(ticks, 2000) // 100 * 100)
+    own = int(validation.SIMULATION_FRAME_SECONDS * model.base_rate)
+    assert simulation_frame(model, 10 ** 6) == max(100, min(ticks, own) // 100 * 100)
 
 
 def test_a_frame_too_large_for_memory_is_refused_saying_how_large_it_may_be():

@@ -147,12 +147,14 @@ def test_feedback_across_processes(tx, graph_file, tmp_path):
 
 
 def test_a_split_simulation_in_its_own_frame_gives_the_in_process_bytes(tx, graph_file, tmp_path):
-    samples = 2500                      # frames of 1000 samples (a second), the last of 500
+    from pipeline.validation import SIMULATION_FRAME_SECONDS
+    own = int(SIMULATION_FRAME_SECONDS * RATE)
+    samples = 2 * own + own // 2        # two whole frames of the simulation's own, the last half one
     reference = run_graph(feedforward(None), samples, frame=13)
     out = tmp_path / "own.npz"
     proc = tx.cli("run", graph_file(feedforward(SPLITS[4])), "--duration", samples / RATE, "--save", out)
     assert proc.returncode == 0, proc.stderr
-    assert "frame 1000, the simulation's own (the graph's: 10" in proc.stdout
+    assert f"frame {own}, the simulation's own (the graph's: 10" in proc.stdout
     saved = np.load(out)
     assert tx.same_signals({k: saved[k] for k in saved.files if "@" not in k}, reference) == ""
 
