@@ -1,3 +1,4 @@
+import compileall
 import os
 from pathlib import Path
 
@@ -13,6 +14,15 @@ GRAPHS = ROOT / "graphs"
 # tests import the project as installed (pip install -e .); tests/ itself is never on sys.path
 # (only the project root, for tests.<folder>.<module> helpers), so tests/blocks cannot shadow blocks
 os.environ.setdefault("REHABFLOW_CACHE_DIR", str(Path.home() / ".cache" / "rehabflow-tests"))
+
+
+def pytest_sessionstart(session):
+    """The project's bytecode, written once: the suite starts hundreds of Python processes
+    (nodes, `rehabflow` commands), and where PYTHONDONTWRITEBYTECODE is set (as on the CI
+    machine) nothing writes it, so each compiled the ~170 modules it imports from source
+    again (0.2-0.3 s of CPU per process)."""
+    for folder in ("pipeline", "blocks", "tests"):
+        compileall.compile_dir(ROOT / folder, quiet=1)
 
 
 @pytest.fixture
