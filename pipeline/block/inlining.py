@@ -47,9 +47,10 @@ def _get_module_for_linking(self):
     self._ensure_finalized()
     optimised, self._final_module = self._final_module, before     # numba's own linkage fix-up, on the copy
     try:
-        return _numba_get_module_for_linking(self)
+        return _numba_get_module_for_linking(self)       # kept as its _shared_module from now on
     finally:
         self._final_module = optimised
+        self.module_before_o3 = None
 
 
 def install() -> bool:
