@@ -782,8 +782,9 @@ def simulation_frame(model: Model, samples: int) -> int:
     for src in ahead_signals(model, model.frame):
         limit = min(limit, model.blocks[src[0]].inst.lookahead() * model.ratio(src[0]))
     for info in model.blocks.values():
-        if info.inst.longest_frame() is not None:
-            limit = min(limit, info.inst.longest_frame() * model.ratio(info.name))
+        longest = info.inst.longest_frame(model.base_rate / model.ratio(info.name))
+        if longest is not None:
+            limit = min(limit, longest * model.ratio(info.name))
     return model.frame * max(1, int(limit // model.frame))
 
 

@@ -61,7 +61,7 @@ class AnalogOut(DaqBlock):
             raise ParamError("safe", f"expected volts (one value, or one per channel), got {self.p.safe!r}",
                              "e.g. safe: 0.0") from None
 
-    def longest_frame(self) -> int:
+    def longest_frame(self, rate: float) -> int:
         return self.p.latency           # the next frame's values are due D ticks after this one's
 
     def live_check(self, ctx):

@@ -32,7 +32,8 @@ class LslIn(BackendBlock):
       lost     no sample for lost_after seconds (or liblsl reports the source gone): reported,
                counted, and the run stops (on_lost: stop) or goes on filling by `late`, without
                waiting (continue); a stream with a source_id that comes back is taken again.
-    The wall clock decides only how long to wait and when a stream is lost, never a value.
+    The wall clock decides only how long to wait and when a stream is lost, never a value. A
+    run that is not live reads a real stream in real time too: its frame is at most lost_after.
     backend simulated stands in for the stream (no network): Gaussian noise of standard
     deviation `level` from numpy's PCG64 seeded with `seed`, the same bytes on every run.
     LSL is loaded with rehabflow's confined configuration (README "Lab Streaming Layer").
@@ -88,6 +89,13 @@ class LslIn(BackendBlock):
         for param in ("name", "stream_type", "source_id"):
             if QUOTE in getattr(self.p, param):
                 raise ParamError(param, f"{param} may not contain {QUOTE}", "a name without quotes")
+
+    def longest_frame(self, rate: float) -> int | None:
+        """A real stream arrives in real time, also in a simulation: a frame takes no more than
+        lost_after of samples, so a stream that stops is noticed within a frame or two."""
+        if self.p.backend == "simulated":
+            return None
+        return max(1, int(self.p.lost_after * rate))
 
     def live_check(self, ctx):
         lsl_config.check_installed(self.p.backend)

@@ -288,10 +288,11 @@ class Block:
         consumer receives the next frame before the producer has computed it."""
         return 0
 
-    def longest_frame(self) -> int | None:
-        """The longest frame, in samples of the block's rate, the block can run in (None: any):
-        e.g. an analogue output D samples ahead of its writes. A simulation chooses its frame
-        within it (pipeline.validation.simulation_frame)."""
+    def longest_frame(self, rate: float) -> int | None:
+        """The longest frame, in samples of the block's rate (`rate`, Hz), the block can run in
+        (None: any): e.g. an analogue output D samples ahead of its writes, or a stream's reader
+        that must notice within a frame that it stopped. A simulation chooses its frame within
+        it (pipeline.validation.simulation_frame)."""
         return None
 
     # -- introspection used by the compiler and the docs --

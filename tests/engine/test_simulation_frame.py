@@ -101,3 +101,13 @@ def test_a_frame_too_large_for_memory_is_refused_saying_how_large_it_may_be():
     assert "--frame 1000000000: a frame of every signal of 'chain' would take 29.8 GB" in text
     assert f"--frame ≤ {longest}" in text
     assert load_model(chain(), frame=longest).frame == longest
+
+
+@pytest.mark.parametrize("backend, frame", [("lsl", 300), ("simulated", 10_000)])
+def test_a_real_streams_reader_bounds_it_by_lost_after(backend, frame):
+    # a real stream arrives in real time in a simulation too: in frames much longer than
+    # lost_after, a stream that stopped went unnoticed (the run filled and ended first)
+    graph = {"graph": "stream", "rate": 1000, "frame": 20,
+             "blocks": {"emg": {"type": "lsl_in", "backend": backend, "name": "amp", "channels": 2,
+                                "lost_after": 0.3}}}
+    assert simulation_frame(load_model(graph), 60_000) == frame
