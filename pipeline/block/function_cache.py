@@ -19,6 +19,7 @@ from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLoca
 from ..paths import cache_dir
 
 _PIPELINE = Path(__file__).resolve().parents[1]
+_BLOCKS = _PIPELINE.parent / "blocks"           # the block library, beside the engine (installed or not)
 
 
 @functools.lru_cache(maxsize=1)
@@ -26,9 +27,8 @@ def library_hash() -> str:
     """A hash of the whole block library's source, of the block contract and of the kernel
     helpers: part of every cache key, so editing a block or any helper it imports never reuses
     a stale kernel or function."""
-    import blocks          # here, not at the top: block modules call this while they are imported
     digest = hashlib.sha256()
-    files = sorted(p for root in blocks.__path__ for p in Path(root).rglob("*.py"))
+    files = sorted(_BLOCKS.rglob("*.py"))
     files += sorted((_PIPELINE / "block").glob("*.py")) + [_PIPELINE / "compiler" / "kernel_support.py"]
     for path in files:
         digest.update(str(path.name).encode())
