@@ -108,14 +108,20 @@ def load_model(source, *, set_args=None, profile=None, frame=None, variables=Non
     if frame is not None:
         flat = flat.with_frame(frame)
     model = validate(flat, errors)
-    per_sample = bytes_per_sample(model) if frame is not None else 0.0
-    if frame is not None and frame * per_sample > FRAME_BYTES_LIMIT:
+    if frame is not None:
+        _check_frame_fits(model, frame)
+    return model
+
+
+def _check_frame_fits(model, frame: int) -> None:
+    """A --frame whose frames of every signal would take more than FRAME_BYTES_LIMIT is refused."""
+    per_sample = bytes_per_sample(model)
+    if frame * per_sample > FRAME_BYTES_LIMIT:
         longest = int(FRAME_BYTES_LIMIT // per_sample)
         raise UserError(f"--frame {frame}: a frame of every signal of '{model.name}' would take "
                         f"{frame * per_sample / 2 ** 30:.1f} GB", loc=Loc("--frame"),
                         allowed=f"--frame ≤ {longest} ({FRAME_BYTES_LIMIT >> 30} GB of frames)",
                         hint="a simulation needs no --frame: it chooses its own")
-    return model
 
 
 def validate(flat: FlatGraph, errors: Diagnostics | None = None) -> Model:

@@ -53,10 +53,9 @@ def _get_module_for_linking(self):
         self.module_before_o3 = None
 
 
-def install() -> bool:
-    """Replace the two methods of numba's CPU code library; False if it has no such methods."""
+def install() -> None:
+    """Replace the two methods of numba's CPU code library (nothing, if it has no such methods)."""
     if _numba_optimize_final_module is None or _numba_get_module_for_linking is None:
-        return False
+        return
     _Library._optimize_final_module = _optimize_final_module
     _Library._get_module_for_linking = _get_module_for_linking
-    return True

@@ -22,17 +22,14 @@ if len(sys.argv) > 2:                      # as if a block file had been edited
 from pipeline.validation import load_model
 from pipeline.runtime import Session
 session = Session(load_model(json.loads(sys.argv[1])))
-functions = {}
+functions, linking = {}, {}
 for node in session.nodes.values():
     for cls in node.plan.block_classes():
         for name in cls.functions():
-            stats = cls.compiled_function(name).dispatcher.stats
+            dispatcher = cls.compiled_function(name).dispatcher
+            stats = dispatcher.stats
             functions[f"{cls.type}.{name}"] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
-linking = {}
-for node in session.nodes.values():
-    for cls in node.plan.block_classes():
-        for name in cls.functions():
-            for result in cls.compiled_function(name).dispatcher.overloads.values():
+            for result in dispatcher.overloads.values():
                 library = result.library
                 own = library.get_llvm_str()      # empty when loaded from the cache (machine code only)
                 linked = str(library._get_module_for_linking())
