@@ -8,7 +8,7 @@ On loopback, in one run:
    float64 + the 48-byte header = 1328 B): one-way latency = round trip / 2, p50 and p99;
    and raw throughput (one publisher, one callback subscriber, BLOCK), messages/s;
 2. a node-to-node hop through the full node machinery (NodeRunner: encode, put with attachment,
-   callback, inbox, decode, checks, join by sample index, copy into the kernel's input frame):
+   zenoh channel, decode, checks, join by sample index, copy into the kernel's input frame):
    a white_noise node (20 kHz, frame 20, width 8) feeding a gain node.
    Latency: live at real time (1000 frames/s); one-way = consumer's "inputs ready" minus
    producer's "kernel done", both on CLOCK_MONOTONIC (shared by the processes of one machine).
@@ -18,8 +18,9 @@ On loopback, in one run:
    the last node's kernel done, against the same chain in one process (the kernel calls of the
    two downstream nodes back to back).
 
-Targets (issue 3): hop p50 ≤ 1.5 × raw + 20 µs; hop p99 < 1 ms; ≥ 20,000 frames/s through one
-hop; the 3-node chain adds < 1 ms p99 over in-process.
+Targets (issues 3 and 15): hop p50 ≤ 1.5 × raw + 20 µs; hop p99 ≤ 1.5 × raw p99 and < 1 ms;
+≥ 20,000 frames/s through one hop; the 3-node chain adds < 1 ms p99 over in-process. The hop's
+time is also given in its three steps (producer, zenoh, consumer), to show where it goes.
 """
 from __future__ import annotations
 
@@ -174,6 +175,7 @@ def _node_proc(graph, name, session, samples, speed, listen, connect, out):
     runner = NodeRunner(plan, name, listen=listen, connect=connect, trace=True, managed=True,
                         log=lambda t: None)
     runner.build()
+    stamps = _stamp_the_hop(runner, len(plan.windows))
     cpu0 = [0.0]
     real_loop = runner._loop
 
@@ -188,8 +190,27 @@ def _node_proc(graph, name, session, samples, speed, listen, connect, out):
     cpu = cpu0[1] - cpu0[0] if len(cpu0) > 1 else float("nan")
     counters = runner._counters()
     counters["main_thread_cpu"] = cpu0[2] if len(cpu0) > 2 else float("nan")
+    counters["published"], counters["received"] = stamps
     out.put((name, outcome.state, runner.trace_ns[0], runner.trace_ns[1], cpu, runner.counters.windows,
              counters))
+
+
+def _stamp_the_hop(runner, windows: int):
+    """CLOCK_MONOTONIC ns, per window: when its frames' puts returned (producer) and when its
+    input frame reached the node's own code (consumer: zenoh's channel delivered it)."""
+    published, received = np.zeros(windows, np.int64), np.zeros(windows, np.int64)
+    real_publish, real_on_frame = runner._publish, runner._on_frame
+
+    def publish(window, start, flags):
+        real_publish(window, start, flags)
+        published[window] = time.monotonic_ns()
+
+    def on_frame(index, payload, attachment):
+        at = time.monotonic_ns()
+        real_on_frame(index, payload, attachment)
+        received[runner.inputs[index].last_seq] = at
+    runner._publish, runner._on_frame = publish, on_frame
+    return published, received
 
 
 def run_chain(nodes: int, samples: int, speed):
@@ -312,6 +333,15 @@ def main():
           f"p99 {pct(hop, 99):.1f} µs, max {hop.max():.0f} µs; held {b['counters']['held']}, "
           f"late {b['counters']['late']}")
 
+    skip = slice(50, None)
+    steps = (("producer: kernel done -> its put returned", a["done"], a["counters"]["published"]),
+             ("zenoh: put returned -> the consumer's code has it", a["counters"]["published"],
+              b["counters"]["received"]),
+             ("consumer: decode, check, join -> inputs ready", b["counters"]["received"], b["ready"]))
+    for label, begin, end in steps:
+        step = (end - begin)[skip] / 1e3
+        print(f"  {label:<52} p50 {pct(step, 50):6.1f} µs, p99 {pct(step, 99):6.1f} µs")
+
     sim = run_chain(2, samples=60000 * FRAME, speed=None)      # 60,000 frames, as fast as possible
     a, b = sim["n0"], sim["n1"]
     span = (b["done"][-1] - a["done"][0]) / 1e9
@@ -337,6 +367,7 @@ def main():
 
     rows = [
         ("hop p50 vs 1.5 × raw + 20 µs", pct(hop, 50), 1.5 * raw["p50"] + 20, pct(hop, 50) / raw["p50"]),
+        ("hop p99 vs 1.5 × raw p99", pct(hop, 99), 1.5 * raw["p99"], pct(hop, 99) / raw["p99"]),
         ("hop p99 vs 1 ms", pct(hop, 99), 1000.0, pct(hop, 99) / raw["p99"]),
         ("frames/s through one hop vs 20,000", fps, 20000.0, fps / raw["msgs_per_s"]),
         ("3-node chain p99 added vs 1 ms", pct(e2e, 99) - pct(local, 99), 1000.0, pct(e2e, 99) / max(pct(local, 99), 1e-9)),

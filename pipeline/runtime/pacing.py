@@ -197,11 +197,14 @@ class Pacer:
         self._started = time.monotonic()
         return self._started - self.due(end_sample)
 
-    def done(self, next_end_sample: int, lateness: float, missed: int = 0) -> FrameTiming:
-        """The frame's work ended now: its timing, counted, and the overrun policy applied
-        (raises Overrun under `stop`). next_end_sample: where the next frame ends (its release
-        is this frame's deadline); missed: its inputs replaced for being late."""
-        end = time.monotonic()
+    def done(self, next_end_sample: int, lateness: float, missed: int = 0,
+             end: float | None = None) -> FrameTiming:
+        """The frame's work ended at `end` (monotonic; None: now): its timing, counted, and the
+        overrun policy applied (raises Overrun under `stop`). next_end_sample: where the next
+        frame ends (its release is this frame's deadline); missed: its inputs replaced for being
+        late."""
+        if end is None:
+            end = time.monotonic()
         deadline = self.t0 + next_end_sample * self.seconds_per_sample
         timing = FrameTiming(lateness, end - self._started, end > deadline, missed)
         self.stats.add(timing)

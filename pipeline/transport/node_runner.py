@@ -358,6 +358,7 @@ class NodeRunner(Participant):
             except Exception as exc:        # a block raised inside the kernel
                 raise node.failure(exc) from exc
             tet = clock() - began
+            ended = time.monotonic() if timing is not None else 0.0
             if trace is not None:
                 trace[1][window] = time.monotonic_ns()
             counters.windows += 1
@@ -367,15 +368,17 @@ class NodeRunner(Participant):
             stopped = done < length or node.stop_requested
             last = stopped or window == last_window or \
                 (control.stop_at is not None and start + done >= control.stop_at)
-            if timing is not None:     # (the frame's publishing below is part of the next one's lead)
-                following = windows[window + 1] if not last else (start + length, plan.frame)
-                timing.done(window, following[0] + following[1], lateness,
-                            counters.held + counters.zeros - missed_before)
             if last:
                 flags |= FLAG_LAST
             self._publish(window, start, flags)
             self.end_sample = start + done
             control.completed = window + 1
+            if timing is not None:
+                # timed after publishing (its consumers wait for the frame, not for its
+                # timing), as ending when its work ended: publishing is part of the next lead
+                following = windows[window + 1] if not last else (start + length, plan.frame)
+                timing.done(window, following[0] + following[1], lateness,
+                            counters.held + counters.zeros - missed_before, ended)
             if stopped:
                 control.stop_session(start + done, "stop_simulation",
                                      f"a stop_simulation block in node '{self.name}' at sample {start + done - 1}")

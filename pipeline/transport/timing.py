@@ -46,9 +46,10 @@ class NodeTiming:
         self.pacer.t0 = go_at
         self._flush_at = time.monotonic() + BATCH_SECONDS
 
-    def done(self, window: int, next_end_sample: int, lateness: float, missed: int) -> None:
-        """A frame's work ended: time it (the overrun policy may raise Overrun), batch its row."""
-        timing = self.pacer.done(next_end_sample, lateness, missed)
+    def done(self, window: int, next_end_sample: int, lateness: float, missed: int, end: float) -> None:
+        """A frame's work ended at `end` (monotonic): time it (the overrun policy may raise
+        Overrun), batch its row."""
+        timing = self.pacer.done(next_end_sample, lateness, missed, end)
         if not self.rows:
             self.first = window
         self.rows.append(timing.row())
