@@ -88,6 +88,29 @@ def test_a_stalled_control_loop(rehastim2, scratch):
     assert figure.stop_at < fault_at + 0.6          # stopped while the loop was still stuck
 
 
+def test_a_loop_that_catches_up_never_steps_the_delivered_current_beyond_the_envelope(rehastim2, scratch):
+    """A stall shorter than stale_after: the loop then runs its late frames back to back, and
+    hands the stimulator an update each, a few ms apart. Sent as they came, the device
+    replaced each before a period started under it, so the subject got their steps at once;
+    held to one update per period, every pulse is within max_step of the one before."""
+    from tests.stimulation.faults import outside_envelope
+    graph = scratch_loop({"trouble": "stall", "at": 0.3, "seconds": 0.3})
+    # and every frame takes 4 ms (of its 10): the frames caught up come 4 ms apart, their
+    # updates 20 ms apart, while the wave rises ~1.3 mA per update (below 15 mA, and max_step)
+    graph["blocks"]["slowly"] = {"type": "scratch_trouble", "rate": 20, "trouble": "slow", "at": 0.0,
+                                 "seconds": 0.004}
+    graph["blocks"]["plus"]["signs"] = "+++"
+    graph["wires"].append("slowly -> plus.in3")
+    run = start_live(graph, rehastim2, duration=2.0, set_args=["stale_after=1.0"])
+    run.join()
+    assert run.error is None, run.error
+    assert scratch.ScratchTrouble.began is not None              # it stalled
+    assert not run.events.of("stimulation_stopped")[0]["reason"].startswith("the control loop stalled")
+    pulses = rehastim2.pulses()
+    assert max(p.current_ma for p in pulses) >= 10               # it stimulated through the stall
+    assert outside_envelope(pulses) == []
+
+
 def test_an_overrun_past_its_policy(rehastim2, scratch):
     graph = scratch_loop({"trouble": "slow", "at": 1.5, "seconds": 0.03})
     graph["live"] = {"overrun": "stop"}

@@ -5,7 +5,10 @@ The control loop (the sink's consume(), once a frame) hands it two things: its h
 the newest command (the asked current, width and mode per channel, at a sample). The thread
 takes the newest command, puts it through the safety envelope against what the device really
 has (so a command superseded before it could be sent never makes the next one jump), sends
-it, waits for the answer, and reads what the device says unasked. Before each thing it does,
+it, waits for the answer, and reads what the device says unasked. It sends an update no sooner
+than one stimulation period after the last, so that every update is delivered in at least one
+period and the envelope's step limit holds from pulse to pulse, even when a late control loop
+catches up with frames back to back. Before each thing it does,
 and every POLL while it waits, it checks the stop conditions:
 
     the emergency stop (RunContext.estop: Space, `rehabflow estop`, Ctrl-C or SIGTERM
@@ -39,7 +42,7 @@ from enum import StrEnum
 from blocks.stimulation.safety_envelope import Envelope
 
 from .codec import (ACK_OF, RESULTS, ChannelEntry, Init, InitChannelListMode, StartChannelListMode,
-                    StimulationError, StopChannelListMode, StopChannelListModeAck)
+                    StimulationError, StopChannelListMode, StopChannelListModeAck, main_interval_ms)
 from .link import RESPONSE_TIME, LinkError, NoAnswer, PortLost, Rehastim2Link
 
 POLL = 0.002              # s: the longest the thread sleeps between two checks of the stop conditions
@@ -83,6 +86,12 @@ class Settings:
     stale_after: float              # s: no heartbeat, or inputs this old: stop
     keep_alive: float               # s: the longest the link may stay silent while the loop runs
     base_rate: float                # Hz: of the samples commands are stamped with
+
+    @property
+    def period(self) -> float:
+        """s: the device's stimulation period t1 (each period takes the channel list in force
+        when it starts)."""
+        return main_interval_ms(self.main_code) / 1000.0
 
 
 @dataclass
@@ -132,6 +141,7 @@ class Stimulator:
         self.armed_by: str = ""
         self._last_packet = time.monotonic()     # the handshake was the last one
         self._last_sample = 0
+        self._last_update_at = -float("inf")     # monotonic: the last update sent (or, shadow, not sent)
         self._wake = threading.Condition()
         self._stopping = threading.Lock()         # one stop, whichever thread gets there first
         self._stop_asked: str | None = None       # safe() asked for a stop (its reason)
@@ -191,7 +201,7 @@ class Stimulator:
         try:
             while True:
                 with self._wake:
-                    self._wake.wait_for(lambda: self._closing or self.facts.pending is not None
+                    self._wake.wait_for(lambda: self._closing or self._update_due()
                                         or self._stop_asked is not None, timeout=POLL)
                     closing = self._closing
                 if self.stopped is None:
@@ -213,6 +223,8 @@ class Stimulator:
             if self.stopped is not None:
                 return
         with self._wake:
+            if self.facts.pending is not None and not self._update_due():
+                return       # held until the last update has been in force a whole period (_update_due)
             command, self.facts.pending = self.facts.pending, None
             handed, self.facts.handed = self.facts.handed, False
         if command is not None and self.state in (State.ARMED, State.SHADOW):
@@ -277,6 +289,16 @@ class Stimulator:
         self._emit("armed", by=self.armed_by, channels=list(settings.channels))
 
     # ------------------------------------------------------------------ updates
+    def _update_due(self) -> bool:
+        """A command is waiting, and the last update has been in force for a whole stimulation
+        period. The envelope's max_step holds from one update to the next; an update the device
+        replaced before any period started under it was never delivered, and the subject got
+        both steps at once. That happened when a late loop caught up, handing frames back to
+        back: updates went out one serial round trip apart. Held back, the newest command is
+        sent once the period is over (the ones it superseded are counted)."""
+        return self.facts.pending is not None and \
+            time.monotonic() - self._last_update_at >= self.settings.period
+
     def _deliver(self, command: Command) -> None:
         settings, envelope = self.settings, self.settings.envelope
         interval = (command.sample - self._last_sample) / settings.base_rate if self._last_sample else None
@@ -291,6 +313,7 @@ class Stimulator:
         entries = {c: ChannelEntry(mode=int(modes[c]), width_us=int(widths[c]), current_ma=int(currents[c]))
                    for c in settings.channels}
         self.counts.last_sent = {c: (e.current_ma, e.width_us, e.mode) for c, e in entries.items()}
+        self._last_update_at = time.monotonic()
         if self.state == State.SHADOW:
             self.counts.would_send += 1
             self._emit("would_send", sample=command.sample, current=[entries[c].current_ma for c in settings.channels],
