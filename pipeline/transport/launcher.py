@@ -7,23 +7,25 @@ The launcher
    --tap, --record), subscribes to those signals as the observer 'run' that every node waits
    for (so nothing is published before the collector listens) and gives credit to (so nodes
    never outrun it: a recorded edge is never dropped);
-3. starts each node as `python -m pipeline.cli node GRAPH --node NAME …` (a fresh interpreter:
-   no fork of a process holding a zenoh session), each listening on its own loopback port and
-   connected to the launcher and to every node started before it — a full mesh of direct
-   links, so no frame takes two hops and no scouting or gossip is needed; `--threads` runs the
-   same node runners in threads of this process, one zenoh session each;
+3. starts each node as `python -m pipeline.cli node GRAPH --node NAME …` would, forked from its
+   zygote (pipeline/transport/zygote.py: a fresh interpreter that imported the engine once, so a
+   node starts in milliseconds; never a fork of a process holding a zenoh session), each
+   listening on its own loopback port and connected to the launcher and to every node started
+   before it — a full mesh of direct links, so no frame takes two hops and no scouting or gossip
+   is needed; `--threads` runs the same node runners in threads of this process, one zenoh
+   session each;
 4. writes the session file that `tap` and `status` read;
 5. collects, records and assembles the results, and watches the nodes: a node that fails or
    exits stops the session, and its error is shown with its name.
 
-No orphans: children share the launcher's process group (Ctrl-C in a terminal reaches all),
-ask the kernel for SIGTERM when the launcher dies (PR_SET_PDEATHSIG, set in the child and
-checked against a race with the parent's death), and are terminated, then killed, by the
-launcher if they outlive a stop by a few seconds.
+No orphans: nodes share the launcher's process group (Ctrl-C in a terminal reaches all), ask
+the kernel for SIGKILL when their parent dies (PR_SET_PDEATHSIG, set in the child and checked
+against a race with the parent's death: the zygote dies with the launcher, the nodes with the
+zygote), and are terminated, then killed, by the launcher if they outlive a stop by a few
+seconds.
 """
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import os
 import re
@@ -46,6 +48,7 @@ from .membership import MemberState
 from .node_runner import NodeRunner, build_node
 from .participant import install_signal_handlers
 from .plan import RunPlan
+from .zygote import NODE_COMMAND, Zygote, available as zygote_available
 
 STOP_GRACE = 5.0        # s after a stop before the launcher terminates a node, then kills it
 POLL_CHILDREN = 0.05    # s: how often the launcher looks at its nodes' processes
@@ -97,10 +100,13 @@ class Launcher:
         self._exited: dict = {}
         self._handlers = None
         self.outcome: Stop | None = None
+        self.zygote: Zygote | None = None     # forks the node processes (pipeline/transport/zygote.py)
 
     # -- start --
     def prepare(self) -> None:
         """Open the launcher's session, start every node, wait until all have joined."""
+        if not self.threads and zygote_available():
+            self.zygote = Zygote()           # first: it warms up while this process sets up
         port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{port}"
         wait_for = [OBSERVER] if (self.taps or self.recorder or self.listeners) else []
@@ -158,8 +164,7 @@ class Launcher:
             thread.start()
             self.children[name] = thread
             return
-        argv = [sys.executable, "-m", "pipeline.cli", "node", self.graph, "--node", name,
-                "--session", self.session_id, "--managed", "--parent", str(os.getpid()),
+        argv = ["node", self.graph, "--node", name, "--session", self.session_id, "--managed",
                 "--connect-timeout", "120"]
         for endpoint in listen:
             argv += ["--listen", endpoint]
@@ -168,7 +173,12 @@ class Launcher:
         for observer in wait_for:
             argv += ["--wait-for", observer]
         argv += self.argv_common
-        self.children[name] = subprocess.Popen(argv, stdin=subprocess.DEVNULL)
+        if self.zygote is not None:          # forked warm (it dies with the zygote, the zygote with us)
+            self.children[name] = self.zygote.start(argv)
+        else:
+            self.children[name] = subprocess.Popen(
+                [sys.executable, "-m", NODE_COMMAND, *argv, "--parent", str(os.getpid())],
+                stdin=subprocess.DEVNULL)
 
     # -- watching --
     def _poll_timer(self) -> None:
@@ -265,6 +275,8 @@ class Launcher:
             else:
                 time.sleep(POLL_CHILDREN)
             self._escalate()
+        if self.zygote is not None:
+            self.zygote.close()
         if self.recorder is not None and self.recorder.started:
             self.recorder.end(result)
         for listener in self.listeners:
@@ -275,20 +287,6 @@ class Launcher:
         if self._handlers is not None:
             for signum, handler in self._handlers.items():
                 signal.signal(signum, handler)
-
-
-def die_with_parent(parent: int) -> None:
-    """Ask the kernel to SIGKILL this process when its parent (the launcher) dies, however it
-    dies; leave at once if that already happened. The launcher stops its nodes gracefully
-    itself (Ctrl-C, SIGTERM); this is for when it cannot (SIGKILL, a crash)."""
-    PR_SET_PDEATHSIG = 1
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-    except (OSError, AttributeError):       # not Linux: the launcher's own clean-up remains
-        pass
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 def _common_args(graph, samples, frame, set_args, profile, change_texts, speed) -> list[str]:

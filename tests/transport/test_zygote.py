@@ -1,0 +1,102 @@
+"""The zygote (pipeline/transport/zygote.py): commands forked from a warm interpreter run as
+`python -m pipeline.cli` runs them — their exit status as subprocess reports it, a killed one
+as its negative signal number, titled with their own command line — and its children die with it.
+"""
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from pipeline.transport.zygote import Zygote, available
+
+from .conftest import wait_for
+
+ROOT = Path(__file__).resolve().parents[2]
+GRAPH = ROOT / "graphs" / "emg_intent.yaml"
+
+pytestmark = pytest.mark.skipif(not available(), reason="needs fork and pidfds (Linux)")
+
+
+def command_line(pid: int) -> str:
+    return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+
+
+def catches_sigterm(pid: int) -> bool:
+    """Whether the process has its own SIGTERM handler (`rehabflow run` sets one when it runs)."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    caught = int(next(line for line in status.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
+def long_run(graph: Path) -> list[str]:
+    """A command that runs until stopped: a live in-process run of an hour."""
+    return ["run", str(graph), "--in-process", "--speed", "1", "--duration", "3600", "-q"]
+
+
+def test_commands_run_as_the_command_line_runs_them_and_their_exits_are_reported(tmp_path):
+    zygote = Zygote()
+    try:
+        valid = zygote.start(["validate", str(GRAPH)])
+        missing = zygote.start(["validate", str(tmp_path / "no-such-graph.yaml")])
+        running = zygote.start(long_run(GRAPH))
+        assert wait_for(lambda: valid.poll() is not None and missing.poll() is not None, 120)
+        assert valid.returncode == 0
+        assert missing.returncode == 1                       # a user error, as from the shell
+        assert wait_for(lambda: running.pid is not None, 60)
+        title = command_line(running.pid)
+        assert f"-m pipeline.cli run {GRAPH} --in-process" in title    # what ps and pgrep -f show
+        assert running.poll() is None
+        running.kill()
+        assert wait_for(lambda: running.poll() is not None, 30)
+        assert running.returncode == -signal.SIGKILL
+    finally:
+        zygote.close()
+    assert zygote.process.returncode == 0
+
+
+def test_a_sigint_to_the_process_group_reaches_the_commands_not_the_zygote():
+    zygote = Zygote()
+    try:
+        running = zygote.start(long_run(GRAPH))
+        assert wait_for(lambda: running.pid is not None and catches_sigterm(running.pid), 120)   # it runs
+        os.kill(zygote.process.pid, signal.SIGINT)           # what a terminal's Ctrl-C sends it
+        running.send_signal(signal.SIGINT)                   # ... and the command
+        assert wait_for(lambda: running.poll() is not None, 60)
+        assert running.returncode == 130                      # interrupted: it stopped as it does from a shell
+        assert zygote.process.poll() is None                  # the zygote ignored it
+    finally:
+        zygote.close()
+
+
+def test_the_commands_die_with_the_process_that_started_the_zygote(tmp_path):
+    pids = tmp_path / "pids"
+    owner = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import time
+        from pipeline.transport.zygote import Zygote
+        zygote = Zygote()
+        node = zygote.start({long_run(GRAPH)!r})
+        while node.pid is None:
+            time.sleep(0.01)
+        open({str(pids)!r}, "w").write(f"{{zygote.process.pid}} {{node.pid}}")
+        time.sleep(3600)
+    """)], cwd=ROOT)
+    try:
+        assert wait_for(lambda: pids.exists() and pids.read_text(), 120)
+        zygote_pid, node_pid = map(int, pids.read_text().split())
+        owner.kill()                                          # SIGKILL: it cannot clean up
+        owner.wait(30)
+        assert wait_for(lambda: not alive(zygote_pid) and not alive(node_pid), 30)
+    finally:
+        owner.kill()
+
+
+def alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:                  # a zombie is as good as gone
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
