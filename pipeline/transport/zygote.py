@@ -38,8 +38,8 @@ import traceback
 
 import setproctitle
 
-#: what a forked node's first line of defence inherits: the dispositions a fresh interpreter
-#: would have had (Python keeps SIGINT ignored if it started ignored, else raises KeyboardInterrupt)
+#: the signals the zygote ignores; each node gets them back as the zygote's own interpreter had
+#: them at its start (Python keeps SIGINT ignored if it started ignored, else raises KeyboardInterrupt)
 HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: the command line a node runs (`python -m pipeline.cli node …`): named, not imported (it is the
 #: layer above the transport)
@@ -243,6 +243,7 @@ def _run_node(argv: list[str], zygote: int, control: socket.socket, children: di
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return 0
+
 
 if __name__ == "__main__":
     serve(int(sys.argv[1]), socket.socket(fileno=int(sys.argv[2])))
