@@ -101,6 +101,7 @@ class GuardFacts:
     heartbeat: float | None = None      # monotonic: the loop's last frame
     first_frame: bool = False           # a frame computed on fresh inputs: the kernels run, inputs come
     pending: Command | None = None      # the newest command not taken yet
+    pending_at: float = 0.0             # monotonic: when it was handed
     handed: bool = False                # something was handed since the last packet sent
     superseded: int = 0                 # commands replaced by a newer one before they were taken
 
@@ -141,7 +142,7 @@ class Stimulator:
         self.armed_by: str = ""
         self._last_packet = time.monotonic()     # the handshake was the last one
         self._last_sample = 0
-        self._last_update_at = -float("inf")     # monotonic: the last update sent (or, shadow, not sent)
+        self._next_slot = -float("inf")          # monotonic: the earliest the next update may go (_update_due)
         self._wake = threading.Condition()
         self._stopping = threading.Lock()         # one stop, whichever thread gets there first
         self._stop_asked: str | None = None       # safe() asked for a stop (its reason)
@@ -164,7 +165,7 @@ class Stimulator:
             if command is not None:
                 if self.facts.pending is not None:
                     self.facts.superseded += 1
-                self.facts.pending = command
+                self.facts.pending, self.facts.pending_at = command, time.monotonic()
             self.facts.handed = True
             self._wake.notify()
 
@@ -201,8 +202,10 @@ class Stimulator:
         try:
             while True:
                 with self._wake:
+                    held = self.facts.pending is not None and not self._update_due()
+                    wait = min(POLL, max(0.0, self._next_slot - time.monotonic())) if held else POLL
                     self._wake.wait_for(lambda: self._closing or self._update_due()
-                                        or self._stop_asked is not None, timeout=POLL)
+                                        or self._stop_asked is not None, timeout=wait)
                     closing = self._closing
                 if self.stopped is None:
                     self._cycle()
@@ -225,6 +228,8 @@ class Stimulator:
         with self._wake:
             if self.facts.pending is not None and not self._update_due():
                 return       # held until the last update has been in force a whole period (_update_due)
+            if self.facts.pending is not None:       # the period it starts (if it is sent)
+                self._next_slot = max(self.facts.pending_at, self._next_slot) + self.settings.period
             command, self.facts.pending = self.facts.pending, None
             handed, self.facts.handed = self.facts.handed, False
         if command is not None and self.state in (State.ARMED, State.SHADOW):
@@ -295,9 +300,10 @@ class Stimulator:
         replaced before any period started under it was never delivered, and the subject got
         both steps at once. That happened when a late loop caught up, handing frames back to
         back: updates went out one serial round trip apart. Held back, the newest command is
-        sent once the period is over (the ones it superseded are counted)."""
-        return self.facts.pending is not None and \
-            time.monotonic() - self._last_update_at >= self.settings.period
+        sent once the period is over (the ones it superseded are counted). The periods are
+        counted from when each update was handed, not sent: in steady running, updates come a
+        period apart and go out as they come; a lateness of the thread never adds up."""
+        return self.facts.pending is not None and time.monotonic() >= self._next_slot
 
     def _deliver(self, command: Command) -> None:
         settings, envelope = self.settings, self.settings.envelope
@@ -313,7 +319,6 @@ class Stimulator:
         entries = {c: ChannelEntry(mode=int(modes[c]), width_us=int(widths[c]), current_ma=int(currents[c]))
                    for c in settings.channels}
         self.counts.last_sent = {c: (e.current_ma, e.width_us, e.mode) for c, e in entries.items()}
-        self._last_update_at = time.monotonic()
         if self.state == State.SHADOW:
             self.counts.would_send += 1
             self._emit("would_send", sample=command.sample, current=[entries[c].current_ma for c in settings.channels],
