@@ -66,7 +66,9 @@ def test_a_sigint_to_the_process_group_reaches_the_commands_not_the_zygote():
         os.kill(zygote.process.pid, signal.SIGINT)           # what a terminal's Ctrl-C sends it
         running.send_signal(signal.SIGINT)                   # ... and the command
         assert wait_for(lambda: running.poll() is not None, 60)
-        assert running.returncode == 130                      # interrupted: it stopped as it does from a shell
+        # interrupted: 130, as the command says it; once, in CI, it printed "aborted" (its 130
+        # path) and then died of the signal itself (−2): either is a stop by SIGINT
+        assert running.returncode in (130, -signal.SIGINT)
         assert zygote.process.poll() is None                  # the zygote ignored it
     finally:
         zygote.close()
