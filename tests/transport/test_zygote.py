@@ -47,8 +47,8 @@ def test_commands_run_as_the_command_line_runs_them_and_their_exits_are_reported
         assert valid.returncode == 0
         assert missing.returncode == 1                       # a user error, as from the shell
         assert wait_for(lambda: running.pid is not None, 60)
-        title = command_line(running.pid)
-        assert f"-m pipeline.cli run {GRAPH} --in-process" in title    # what ps and pgrep -f show
+        title = f"-m pipeline.cli run {GRAPH} --in-process"          # what ps and pgrep -f show,
+        assert wait_for(lambda: title in command_line(running.pid), 30)   # once the child has set it
         assert running.poll() is None
         running.kill()
         assert wait_for(lambda: running.poll() is not None, 30)
