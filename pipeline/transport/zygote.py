@@ -85,7 +85,7 @@ class ForkedNode:
         if self.returncode is None and pidfd is not None:
             try:
                 signal.pidfd_send_signal(pidfd, signum)
-            except (ProcessLookupError, OSError):
+            except OSError:          # gone already (ProcessLookupError)
                 pass
 
     def terminate(self) -> None:

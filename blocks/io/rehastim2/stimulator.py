@@ -226,9 +226,9 @@ class Stimulator:
             if self.stopped is not None:
                 return
         with self._wake:
-            if self.facts.pending is not None and not self._update_due():
-                return       # held until the last update has been in force a whole period (_update_due)
-            if self.facts.pending is not None:       # the period it starts (if it is sent)
+            if self.facts.pending is not None:
+                if not self._update_due():
+                    return       # held until the last one has had its whole period (_update_due)
                 self._next_slot = max(self.facts.pending_at, self._next_slot) + self.settings.period
             command, self.facts.pending = self.facts.pending, None
             handed, self.facts.handed = self.facts.handed, False
