@@ -1,9 +1,12 @@
 """SIGTERM as an exception: how a service manager's stop reaches a run (like Ctrl-C's
 KeyboardInterrupt), so that it ends the same clean way; and the emergency stop, which every
-stimulator of a run watches from its own thread. A bottom-layer module: the command line catches
-Terminated without loading the engine."""
+stimulator of a run watches from its own thread; and a helper process's lifetime tied to its
+parent's (`die_with_parent`). A bottom-layer module: the command line catches Terminated without
+loading the engine."""
 from __future__ import annotations
 
+import ctypes
+import os
 import signal
 import socket
 import threading
@@ -97,3 +100,17 @@ class SignalWatch:
         signal.set_wakeup_fd(self._previous if self._previous is not None else -1)
         self._writer.close()
         self._reader.close()
+
+
+def die_with_parent(parent: int) -> None:
+    """Ask the kernel to SIGKILL this process when its parent dies, however it dies; leave at
+    once if that already happened. A parent stops its helpers gracefully itself (the launcher
+    its nodes on Ctrl-C or SIGTERM); this is for when it cannot (SIGKILL, a crash)."""
+    PR_SET_PDEATHSIG = 1
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):       # not Linux: the launcher's own clean-up remains
+        pass
+    if os.getppid() != parent:
+        os._exit(1)

@@ -42,7 +42,7 @@ def node(graph, node_name, session, connect, listen, mode, connect_timeout, dura
          profile, speed, arming, shadow, changes, report, tls_root_ca, tls_certificate, tls_key, tls_mtls,
          tls_no_verify_name, samples, wait_for, managed, parent):
     if parent is not None:
-        from ..transport.zygote import die_with_parent
+        from ..signals import die_with_parent
         die_with_parent(parent)
     from ..transport.standalone import run_node
     done = run_node(graph, node_name, session=session, connect=connect, listen=listen, mode=mode,

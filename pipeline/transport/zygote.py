@@ -23,7 +23,6 @@ closes the control socket. The launcher signals a node through a pidfd, never a 
 """
 from __future__ import annotations
 
-import ctypes
 import importlib
 import json
 import os
@@ -37,6 +36,8 @@ import threading
 import traceback
 
 import setproctitle
+
+from ..signals import die_with_parent
 
 #: the signals the zygote ignores; each node gets them back as the zygote's own interpreter had
 #: them at its start (Python keeps SIGINT ignored if it started ignored, else raises KeyboardInterrupt)
@@ -52,20 +53,6 @@ CLOSE_WAIT = 5.0     # s the launcher waits for the zygote to leave before killi
 def available() -> bool:
     """Whether nodes can be forked here (Linux: fork and pidfds)."""
     return hasattr(os, "fork") and hasattr(os, "pidfd_open") and hasattr(signal, "pidfd_send_signal")
-
-
-def die_with_parent(parent: int) -> None:
-    """Ask the kernel to SIGKILL this process when its parent dies, however it dies; leave at
-    once if that already happened. The launcher stops its nodes gracefully itself (Ctrl-C,
-    SIGTERM); this is for when it cannot (SIGKILL, a crash)."""
-    PR_SET_PDEATHSIG = 1
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-    except (OSError, AttributeError):       # not Linux: the launcher's own clean-up remains
-        pass
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 # ------------------------------------------------------------------ the launcher's side
