@@ -53,18 +53,12 @@ def generate_source(plan: NodePlan) -> str:
             f"    {plan.signal_vars[port.signal]}[j] = {port.frame_var}[c{port.counter}, j]",
             f"c{port.counter} += 1"])
     uses_stop = False
-    for phase in ("output", "update"):
-        for position, info in enumerate(plan.blocks):
-            fns = info.cls.functions()
-            fn = "step" if (phase == "output" and "step" in fns) else phase
-            if fn not in fns:
-                continue
-            args = [_arg(plan, info, name) for name in fns[fn]]
-            uses_stop |= "stop" in fns[fn]
-            call = f"{types[info.cls]}_{fn}({', '.join(args)})"
-            # which block failed is recorded only before functions that can raise at all
-            attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
-            body += _tick(model.ratio(info.name), attribution + [call])
+    for position, info, fn, arguments in loop_calls(plan):
+        uses_stop |= "stop" in info.cls.functions()[fn]
+        call = f"{types[info.cls]}_{fn}({', '.join(map(_expression, arguments))})"
+        # which block failed is recorded only before functions that can raise at all
+        attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
+        body += _tick(model.ratio(info.name), attribution + [call])
     for port in plan.outputs:
         copy = [f"for j in range({port.width}):",
                 f"    {port.frame_var}[c{port.counter}, j] = {plan.signal_vars[port.signal]}[j]",
@@ -76,11 +70,8 @@ def generate_source(plan: NodePlan) -> str:
     if uses_stop:
         body += ["if stop[0] != 0:"] + ["    " + line for line in store] + ["    return i + 1"]
     lines += ["        " + line for line in body]
-    for port in plan.ahead:       # the next frame of delays feeding other nodes, from their state
-        info = model.blocks[port.signal[0]]
-        args = [port.frame_var if name == port_arg(port.signal[1], False) else _arg(plan, info, name)
-                for name in info.cls.functions()["ahead"]]
-        lines.append(f"    {types[info.cls]}_ahead({', '.join(args)})")
+    for info, arguments in ahead_calls(plan):   # the next frame of delays feeding other nodes
+        lines.append(f"    {types[info.cls]}_ahead({', '.join(map(_expression, arguments))})")
     lines += ["    " + line for line in store]
     lines += ["    return n", ""]
     return "\n".join(lines)
@@ -92,8 +83,44 @@ def _tick(ratio: int, statements: list[str]) -> list[str]:
     return [f"if k % {ratio} == 0:"] + ["    " + s for s in statements]
 
 
-def _arg(plan: NodePlan, info, name: str) -> str:
-    """The kernel expression an argument of a block function binds to (pipeline.compiler.binding)."""
+def loop_calls(plan: NodePlan) -> list[tuple]:
+    """The block function calls of the kernel's loop, in order: (the block's position, its
+    info, the function's name, its arguments). Every output (or step) function in sorted order,
+    then every update function. Each argument is the kernel variable it binds to, a tuple of
+    them (a port group), or the engine's k (an expression) or stop."""
+    calls = []
+    for phase in ("output", "update"):
+        for position, info in enumerate(plan.blocks):
+            fns = info.cls.functions()
+            fn = "step" if (phase == "output" and "step" in fns) else phase
+            if fn in fns:
+                calls.append((position, info, fn, call_arguments(plan, info, fn)))
+    return calls
+
+
+def ahead_calls(plan: NodePlan) -> list[tuple]:
+    """After the loop: each delay that feeds another node writes the next frame from its state
+    (its info, its `ahead` function's arguments)."""
+    calls = []
+    for port in plan.ahead:
+        info = plan.model.blocks[port.signal[0]]
+        calls.append((info, call_arguments(plan, info, "ahead", port)))
+    return calls
+
+
+def call_arguments(plan: NodePlan, info, fn: str, ahead_port=None) -> list:
+    """What each argument of a block function binds to in the kernel (pipeline.compiler.binding);
+    an `ahead` call writes its output into the frame sent ahead."""
+    args = []
+    for name in info.cls.functions()[fn]:
+        if ahead_port is not None and name == port_arg(ahead_port.signal[1], False):
+            args.append(ahead_port.frame_var)
+        else:
+            args.append(_bound(plan, info, name))
+    return args
+
+
+def _bound(plan: NodePlan, info, name: str):
     binding = plan.bindings[info.name][name]
     if binding.kind == "special":
         ratio = plan.model.ratio(info.name)
@@ -106,9 +133,13 @@ def _arg(plan: NodePlan, info, name: str) -> str:
         items = [plan.signal_vars[(info.name, port)] for port in binding.names]
     else:                                   # data, state, or an absent optional port's buffer
         return plan.block_vars[info.name][name]
-    if binding.kind in ("input", "output"):
-        return items[0]
-    return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+    return items[0] if binding.kind in ("input", "output") else tuple(items)
+
+
+def _expression(argument) -> str:
+    if isinstance(argument, tuple):
+        return "(" + ", ".join(argument) + ("," if len(argument) == 1 else "") + ")"
+    return argument
 
 
 def _numba_version() -> str:
