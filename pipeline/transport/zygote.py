@@ -37,6 +37,7 @@ import traceback
 
 import setproctitle
 
+from ..registry import load_library
 from ..signals import die_with_parent
 
 #: the signals the zygote ignores; each node gets them back as the zygote's own interpreter had
@@ -45,8 +46,8 @@ HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: the command line a node runs (`python -m pipeline.cli node …`): named, not imported (it is the
 #: layer above the transport)
 NODE_COMMAND = "pipeline.cli"
-#: what the node command imports (the engine, numba, zenoh, numpy): imported once, in the zygote
-WARM_MODULES = ("pipeline.transport.standalone",)
+#: what the node command imports (itself, the engine, numba, zenoh, numpy): imported once, in the zygote
+WARM_MODULES = (NODE_COMMAND, "pipeline.transport.standalone")
 CLOSE_WAIT = 5.0     # s the launcher waits for the zygote to leave before killing it
 
 
@@ -156,10 +157,12 @@ class Zygote:
 
 # ------------------------------------------------------------------ the zygote itself
 def _warm() -> None:
-    """Import what a node imports, and have numba ready its compiler and registries: what
-    every node forked from here then has (these imports are this function's purpose)."""
+    """Import what a node imports, the block library included (each node validating its graph
+    imported all of it: 0.2 s of CPU a node), and have numba ready its compiler and registries:
+    what every node forked from here then has (these imports are this function's purpose)."""
     for module in WARM_MODULES:
         importlib.import_module(module)
+    load_library()
     import numba
 
     @numba.njit(cache=False)
