@@ -16,7 +16,7 @@ from ..block.function_cache import library_hash
 if TYPE_CHECKING:
     from .plan import NodePlan
 
-KERNEL_FORMAT = 4   # bump when the generated code's conventions change
+KERNEL_FORMAT = 5   # bump when the generated code's conventions change
 
 
 def generate_source(plan: NodePlan) -> str:
@@ -30,7 +30,7 @@ def generate_source(plan: NodePlan) -> str:
     for cls, alias in types.items():
         lines.append(f"#   {cls.type} {cls.__module__} {cls.source_hash()}")
     lines += ["import numpy as np", "from numba import njit",
-              "from pipeline.compiler.kernel_support import pool_bytes, pool_view"]
+              "from pipeline.compiler.kernel_support import pool_bytes, pool_entry"]
     for cls, alias in types.items():
         lines.append(f"from {cls.__module__} import {cls.__name__} as {alias}")
         for fn in cls.functions():

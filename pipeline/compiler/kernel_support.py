@@ -1,11 +1,15 @@
 """Helpers the generated kernels call (numba intrinsics); see pipeline/compiler.py.
 
-`pool_view(pool, start, shape)` is a C-contiguous view of `shape` into a pool, starting at
-element `start`, built without a memory-info pointer: the pools outlive every kernel call, so
-the views need no reference counting. With the block functions inlined into the kernel, the
-compiler then sees every array's meminfo as null and removes all incref/decref pairs, and a
-literal shape (a signal buffer's width) lets it fold the blocks' width loops. Slicing with
-`.reshape` instead costs an atomic refcount per view and a helper call per reshape.
+`pool_entry(pool, L, lidx, shape)` is one entry of a node's memory: a scalar of the pool, or a
+C-contiguous view of `shape` starting at element L[lidx], built without a memory-info pointer.
+The pools outlive every kernel call, so the views need no reference counting. With the block
+functions inlined into the kernel, the compiler then sees every array's meminfo as null and
+removes all incref/decref pairs, and a literal size (a signal buffer's width) lets it fold the
+blocks' width loops; a size of -1 is read from L. Slicing with `.reshape` instead costs an atomic
+refcount per view and a helper call per reshape. One intrinsic per entry, rather than indexing
+L and the pool in the kernel's code: the main job's kernel has ~400 entries, and typing and
+lowering their ~800 getitems (numba tries every getitem overload on each) took a third of its
+compile.
 
 `pool_bytes(block, offset, count, dtype)` is the same kind of view, 1-D, of `count` elements
 of `dtype` at byte `offset` of a uint8 block: the pools share one block, so the kernel takes
@@ -13,34 +17,7 @@ one array argument instead of four.
 """
 from numba.core import cgutils, types
 from numba.extending import intrinsic
-from numba.np.arrayobj import make_array, populate_array
-
-
-@intrinsic
-def pool_view(typingctx, pool, start, shape):
-    if not (isinstance(pool, types.Array) and pool.ndim == 1 and isinstance(shape, types.BaseTuple)
-            and all(isinstance(t, types.Integer) for t in shape)):
-        return None
-    nd = len(shape)
-    result = types.Array(pool.dtype, nd, "C")
-
-    def codegen(context, builder, sig, args):
-        src = make_array(sig.args[0])(context, builder, value=args[0])
-        data = builder.gep(src.data, [args[1]])
-        dims = [context.cast(builder, d, t, types.intp)
-                for d, t in zip(cgutils.unpack_tuple(builder, args[2], nd), sig.args[2])]
-        itemsize = context.get_constant(types.intp,
-                                        context.get_abi_sizeof(context.get_data_type(pool.dtype)))
-        strides, acc = [], itemsize
-        for d in reversed(dims):
-            strides.append(acc)
-            acc = builder.mul(acc, d)
-        view = make_array(result)(context, builder)
-        populate_array(view, data=data, shape=dims, strides=strides[::-1], itemsize=itemsize,
-                       meminfo=None)
-        return view._getvalue()
-
-    return result(pool, start, shape), codegen
+from numba.np.arrayobj import load_item, make_array, populate_array
 
 
 @intrinsic
@@ -65,3 +42,48 @@ def pool_bytes(typingctx, block, offset, count, dtype):
         return view._getvalue()
 
     return result(block, offset, count, dtype), codegen
+
+
+@intrinsic
+def pool_entry(typingctx, pool, layout, lidx, shape):
+    """Entry `lidx` of the layout vector: a scalar of the pool (shape ()) or a C-contiguous view
+    of `shape` starting at element L[lidx]; a size of -1 is read from L (1-D: L[lidx+1] - L[lidx],
+    n-D: L[lidx+2+d]). One call instead of two to four getitems, a subtraction and a tuple."""
+    if not (isinstance(pool, types.Array) and pool.ndim == 1 and isinstance(layout, types.Array)
+            and layout.ndim == 1 and layout.dtype == types.int64 and isinstance(lidx, types.Integer)
+            and isinstance(shape, types.BaseTuple) and all(isinstance(t, types.Integer) for t in shape)):
+        return None
+    nd = len(shape)
+    result = pool.dtype if nd == 0 else types.Array(pool.dtype, nd, "C")
+
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, value=args[0])
+        offsets = make_array(sig.args[1])(context, builder, value=args[1])
+        first = context.cast(builder, args[2], sig.args[2], types.intp)
+
+        def at(offset):                           # L[lidx + offset]
+            index = builder.add(first, context.get_constant(types.intp, offset))
+            return builder.load(builder.gep(offsets.data, [index]))
+
+        start = at(0)
+        data = builder.gep(src.data, [start])
+        if nd == 0:
+            return load_item(context, builder, sig.args[0], data)
+        minus_one = context.get_constant(types.intp, -1)
+        dims = []
+        for d, (size, size_type) in enumerate(zip(cgutils.unpack_tuple(builder, args[3], nd), sig.args[3])):
+            size = context.cast(builder, size, size_type, types.intp)
+            stored = builder.sub(at(1), start) if nd == 1 else at(2 + d)
+            dims.append(builder.select(builder.icmp_signed("==", size, minus_one), stored, size))
+        itemsize = context.get_constant(types.intp,
+                                        context.get_abi_sizeof(context.get_data_type(pool.dtype)))
+        strides, acc = [], itemsize
+        for d in reversed(dims):
+            strides.append(acc)
+            acc = builder.mul(acc, d)
+        view = make_array(result)(context, builder)
+        populate_array(view, data=data, shape=dims, strides=strides[::-1], itemsize=itemsize,
+                       meminfo=None)
+        return view._getvalue()
+
+    return result(pool, layout, lidx, shape), codegen

@@ -110,17 +110,9 @@ class Layout:
 
     def prologue_line(self, e: Entry) -> str:
         P = POOL_NAMES[e.pool]
-        if not e.shape:
-            return f"    {e.var} = {P}[L[{e.lidx}]]"
-        dims = []
-        for d, size in enumerate(e.shape):
-            if e.literal[d]:
-                dims.append(str(size))
-            elif len(e.shape) == 1:
-                dims.append(f"L[{e.lidx + 1}] - L[{e.lidx}]")
-            else:
-                dims.append(f"L[{e.lidx + 2 + d}]")
-        return f"    {e.var} = pool_view({P}, L[{e.lidx}], ({', '.join(dims)},))"
+        dims = [str(size) if e.literal[d] else "-1" for d, size in enumerate(e.shape)]
+        shape = "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
+        return f"    {e.var} = pool_entry({P}, L, {e.lidx}, {shape})"
 
 
 def _pool_of(arr: np.ndarray, var: str) -> str:
