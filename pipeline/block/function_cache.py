@@ -82,3 +82,13 @@ class _LibraryCache(FunctionCache):
     @property
     def directory(self) -> Path:
         return self._impl.locator.directory
+
+
+def in_cache(dispatcher, signature) -> bool:
+    """Whether the dispatcher's on-disk cache holds it compiled for this signature (as given to
+    its `compile`: argument types, as a kernel's typing passes them), without loading it."""
+    cache = dispatcher._cache
+    if not hasattr(cache, "_cache_file"):         # a dispatcher without caching
+        return False
+    key = cache._index_key(signature, dispatcher.targetctx.codegen())
+    return key in cache._cache_file._load_index()

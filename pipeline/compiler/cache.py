@@ -15,7 +15,7 @@ from pathlib import Path
 
 from numba import types
 
-from ..block.function_cache import use_library_cache
+from ..block.function_cache import in_cache, use_library_cache
 from ..block.inlining import KERNEL_MODULE_PREFIX
 from ..paths import cache_dir
 
@@ -35,14 +35,34 @@ def load_kernel(source: str, block_classes=()) -> Kernel:
     """Import (and compile, unless numba's cache has it) the kernel for this source; the
     functions of `block_classes` (those it calls) come from, or go to, the block cache."""
     cache_block_functions(block_classes)
+    fn = _kernel_function(source)
+    start = time.perf_counter()
+    if not fn.overloads:
+        fn.compile(kernel_signature())
+    seconds = time.perf_counter() - start
+    cached = sum(fn.stats.cache_hits.values()) > 0 if hasattr(fn, "stats") else False
+    return Kernel(fn, _kernel_path(source), cached, seconds)
+
+
+def kernel_in_cache(source: str) -> bool:
+    """Whether the kernel of this source is compiled already, here or in numba's on-disk cache."""
+    fn = _kernel_function(source)
+    return bool(fn.overloads) or in_cache(fn, kernel_signature())
+
+
+def _kernel_path(source: str) -> Path:
     digest = hashlib.sha256(f"{sys.version}\n{source}".encode()).hexdigest()[:20]
-    directory = cache_dir() / "kernels"
-    directory.mkdir(parents=True, exist_ok=True)
-    name = f"{KERNEL_MODULE_PREFIX}{digest}"
-    path = directory / f"{name}.py"
+    return cache_dir() / "kernels" / f"{KERNEL_MODULE_PREFIX}{digest}.py"
+
+
+def _kernel_function(source: str):
+    """The kernel's numba dispatcher: its source written once to the kernel cache, and imported."""
+    path = _kernel_path(source)
+    name = path.stem
     if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
         # write once, atomically: rewriting would change the mtime numba's cache checks
-        tmp = directory / f".{name}.{os.getpid()}.tmp"
+        tmp = path.parent / f".{name}.{os.getpid()}.tmp"
         tmp.write_text(source, encoding="utf-8")
         os.replace(tmp, path)
     module = sys.modules.get(name)
@@ -51,13 +71,7 @@ def load_kernel(source: str, block_classes=()) -> Kernel:
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
         spec.loader.exec_module(module)
-    fn = module.kernel
-    start = time.perf_counter()
-    if not fn.overloads:
-        fn.compile(kernel_signature())
-    seconds = time.perf_counter() - start
-    cached = sum(fn.stats.cache_hits.values()) > 0 if hasattr(fn, "stats") else False
-    return Kernel(fn, path, cached, seconds)
+    return module.kernel
 
 
 # ------------------------------------------------------------------ block functions

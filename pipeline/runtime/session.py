@@ -12,6 +12,7 @@ import numpy as np
 from ..block import RunContext
 from ..changes import ParamChange
 from ..compiler import load_kernel, plan_node
+from ..compiler.parallel import compile_ahead
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
@@ -41,12 +42,17 @@ class Session:
         self.ahead = ahead_signals(model, self.frame)
         self.nodes: dict[str, Node] = {}
         self.startup = {"compile_seconds": 0.0, "cached": True}
+        plans = {}
         for node in self._node_order():
             outputs = [s for s in model.signals()
                        if model.blocks[s[0]].node == node and (s in consumed_elsewhere or s in self.taps)]
             ahead = [s for s in outputs if s in self.ahead]
             batched = [s for s in outputs if s in self.taps and s not in consumed_elsewhere]
-            plan = plan_node(model, node, outputs, self.frame, ahead, batched, self.batch_samples)
+            plans[node] = plan_node(model, node, outputs, self.frame, ahead, batched, self.batch_samples)
+        start = time.perf_counter()
+        compile_ahead(plans.values())        # what the cache lacks, on every CPU (compiler/parallel.py)
+        self.startup["compile_seconds"] += time.perf_counter() - start
+        for node, plan in plans.items():
             kernel = load_kernel(plan.source, plan.block_classes())
             self.startup["compile_seconds"] += kernel.seconds
             self.startup["cached"] &= kernel.cached

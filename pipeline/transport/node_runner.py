@@ -54,6 +54,7 @@ import numpy as np
 import zenoh
 
 from ..compiler import load_kernel, plan_node
+from ..compiler.parallel import compile_ahead, helpers_available
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..block import RunContext
@@ -694,4 +695,10 @@ def build_node(plan, name: str) -> Node:
     outputs = plan.node_signals(name)
     ahead = [sig for sig in outputs if sig in plan.ahead]
     node_plan = plan_node(plan.model, name, outputs, plan.frame, ahead)
-    return Node(node_plan, load_kernel(node_plan.source, node_plan.block_classes()))
+    start = time.perf_counter()
+    # the session's other nodes compile beside this one: they share the CPUs
+    compile_ahead([node_plan], helpers=helpers_available(sharing=len(plan.model.nodes)))
+    compiled_ahead = time.perf_counter() - start
+    kernel = load_kernel(node_plan.source, node_plan.block_classes())
+    kernel.seconds += compiled_ahead
+    return Node(node_plan, kernel)
