@@ -18,6 +18,7 @@ from .progress import SampleProgress
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
+from .transport.zygote import Zygote, available as zygote_available
 from .block import RunContext
 from .signals import SignalWatch, terminate_on_sigterm
 from .runtime.pacing import LiveOptions
@@ -88,26 +89,49 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     """
     previous = terminate_on_sigterm()      # from the start: a SIGTERM while compiling ends cleanly too
     run_context = run_context or RunContext()
+    zygote = EarlyZygote(placement, live)
     try:
         with SignalWatch(run_context.estop):  # Ctrl-C or SIGTERM: actuators stop at once
             return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow,
                         changes, record, record_taps, placement, argv, view, listeners, foxglove,
-                        progress, warn, run_context)
+                        progress, warn, run_context, zygote)
     finally:
+        zygote.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
+class EarlyZygote:
+    """The zygote that forks a run's node processes (transport/zygote.py) takes ~0.8 s to warm
+    up: a run whose graph file has several nodes (or that is live, or asked for processes)
+    starts it as soon as the file is read, and it warms up while this process checks the graph."""
+
+    def __init__(self, placement: str, live: bool):
+        self.placement, self.live = placement, live
+        self.zygote: Zygote | None = None
+
+    def graph_read(self, flat) -> None:
+        over_zenoh = self.placement == "processes" or (
+            self.placement == "auto" and (self.live or len(flat.nodes or {}) > 1))
+        if over_zenoh and self.zygote is None and zygote_available():
+            self.zygote = Zygote()
+
+    def close(self) -> None:
+        """Close it, whether the launcher used it (it closes it too) or the run never started."""
+        if self.zygote is not None:
+            self.zygote.close()
+
+
 def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow, changes,
          record, record_taps, placement, argv, view, listeners, foxglove, progress, warn,
-         run_context) -> RunReport:
+         run_context, zygote: EarlyZygote) -> RunReport:
     if placement not in PLACEMENTS:
         raise UserError(f"placement {placement!r}", allowed=one_of(PLACEMENTS))
     if duration is not None and not duration > 0:
         raise UserError(f"--duration must be positive, got {duration}")
     t0 = time.perf_counter()
-    model = graph if isinstance(graph, Model) else load_model(graph, set_args=list(set_args),
-                                                                profile=profile, frame=frame)
+    model = graph if isinstance(graph, Model) else load_model(graph, set_args=list(set_args), profile=profile,
+                                                                frame=frame, on_graph=zygote.graph_read)
     seconds = duration if duration is not None else model.duration
     if seconds is None:
         raise UserError(f"{_label(graph, model)}: no duration; give --duration SECONDS or 'duration:' "
@@ -157,7 +181,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
             framed, graph=str(graph), samples=samples, taps=kept, recorder=recorder, speed=speed,
             changes=scheduled, change_texts=list(changes), set_args=list(set_args), profile=profile,
             frame_option=run_frame, threads=where == "threads", live=options, listeners=others,
-            controls=run_context, keep=bool(save or taps))
+            controls=run_context, keep=bool(save or taps), zygote=zygote.zygote)
         report = RunReport(model, result, launcher.frame, launcher.ready_at - t0, dict(launcher.startup),
                            where, session=result.session, nodes=len(model.nodes))
     report.saved, report.recorder, report.viewer = saved, recorder, viewer

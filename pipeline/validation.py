@@ -96,15 +96,19 @@ class Model:
         return [dst for dst, src in self.driver.items() if src == signal]
 
 
-def load_model(source, *, set_args=None, profile=None, frame=None, variables=None) -> Model:
-    """Read, expand and validate a graph: a Model, or a UserError listing every problem."""
-    types = load_library()
-    is_type = lambda t: t in types
+def load_model(source, *, set_args=None, profile=None, frame=None, variables=None, on_graph=None) -> Model:
+    """Read, expand and validate a graph: a Model, or a UserError listing every problem.
+    on_graph(flat) is called with the graph as read, before it is checked (and before the block
+    library is imported): a run starts there what it will need and takes long to start."""
+    is_type = lambda t: t in load_library()
     if frame is not None and frame < 1:
         raise UserError(f"--frame must be ≥ 1, got {frame}", loc=Loc("--frame"), allowed="an integer ≥ 1")
     errors = Diagnostics()   # the graph file's own mistakes, reported with validation's
     flat = load_graph(source, set_args=set_args, profile=profile, variables=variables, is_type=is_type,
                       errors=errors)
+    if on_graph is not None and flat is not None:
+        on_graph(flat)
+    load_library()
     if frame is not None:
         flat = flat.with_frame(frame)
     model = validate(flat, errors)

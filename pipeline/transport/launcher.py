@@ -70,9 +70,10 @@ class Launcher:
     def __init__(self, model, *, graph: str, samples: int, taps=(), recorder=None, speed=None,
                  changes=(), change_texts=(), set_args=(), profile=None, frame_option=None,
                  threads: bool = False, session: str | None = None, live: LiveOptions | None = None,
-                 log=None, listeners=(), controls=None, keep: bool = True):
+                 log=None, listeners=(), controls=None, keep: bool = True, zygote: Zygote | None = None):
         """keep: the result holds the collected signals (taps); without it they are only
-        recorded and handed to the listeners."""
+        recorded and handed to the listeners. zygote: one started already (the launcher closes
+        it), else prepare() starts one."""
         self.model = model
         self.graph = graph
         live = live or LiveOptions()
@@ -100,12 +101,12 @@ class Launcher:
         self._exited: dict = {}
         self._handlers = None
         self.outcome: Stop | None = None
-        self.zygote: Zygote | None = None     # forks the node processes (pipeline/transport/zygote.py)
+        self.zygote = zygote                 # forks the node processes (pipeline/transport/zygote.py)
 
     # -- start --
     def prepare(self) -> None:
         """Open the launcher's session, start every node, wait until all have joined."""
-        if not self.threads and zygote_available():
+        if self.zygote is None and not self.threads and zygote_available():
             self.zygote = Zygote()           # first: it warms up while this process sets up
         port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{port}"

@@ -102,3 +102,28 @@ def alive(pid: int) -> bool:
             return f.read().split(")")[-1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_a_split_run_starts_its_zygote_before_validating_and_a_refused_graph_leaves_none_behind(tmp_path, monkeypatch):
+    """The runner starts the zygote as soon as the graph file says it has several nodes
+    (pipeline.runner.EarlyZygote); a graph that validation then refuses must not leave it running."""
+    import pipeline.runner as runner
+    from pipeline.errors import UserError
+    started = []
+
+    class Recorded(Zygote):
+        def __init__(self):
+            super().__init__()
+            started.append(self)
+    monkeypatch.setattr(runner, "Zygote", Recorded)
+    chain3 = (ROOT / "tests" / "transport" / "graphs" / "chain3.yaml").read_text()
+    refused = tmp_path / "refused.yaml"
+    refused.write_text(chain3.replace("{type: gain, gain: 2.5}", "{type: gain, gain: 2.5, gian: 1}"))
+    with pytest.raises(UserError, match="gian"):
+        runner.run(str(refused), duration=0.1)
+    assert len(started) == 1                          # it was started, before validation refused
+    assert started[0].process.poll() is not None      # and it is gone
+    one_node = tmp_path / "one_node.yaml"
+    one_node.write_text(chain3.split("nodes:")[0])
+    runner.run(str(one_node), duration=0.1)
+    assert len(started) == 1                          # an in-process run starts none
