@@ -100,24 +100,41 @@ def compiled_helper(fn=None, *, inline: bool = True, cache: bool = False):
     return mark if fn is None else mark(fn)
 
 
-def function_can_raise(fn, _seen=None) -> bool:
+def function_can_raise(fn) -> bool:
     """Whether a compiled function's code can raise: a `raise` statement in it or in a compiled
     helper it calls (read from their syntax trees). With error_model="numpy" and no bounds
     checks nothing else raises, so the kernel records which block runs only before these."""
-    seen = set() if _seen is None else _seen
-    if fn in seen:
-        return False
-    seen.add(fn)
-    try:
-        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
-    except (OSError, TypeError, SyntaxError):
+    trees = syntax_trees(fn)
+    if any(tree is None for tree in trees):
         return True          # no source to read: assume it can
-    scope = getattr(fn, "__globals__", {})
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Raise):
-            return True
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            helper = getattr(scope.get(node.func.id), "py_func", None)
-            if helper is not None and function_can_raise(helper, seen):
-                return True
-    return False
+    return any(isinstance(node, ast.Raise) for tree in trees for node in ast.walk(tree))
+
+
+def code_size(fn) -> int:
+    """The syntax-tree nodes of a compiled function and the helpers it calls: how much numba
+    has to compile for it, to compile the largest first (pipeline.compiler.parallel)."""
+    return sum(sum(1 for _ in ast.walk(tree)) for tree in syntax_trees(fn) if tree is not None)
+
+
+def syntax_trees(fn) -> list:
+    """The syntax trees of a function and of every compiled helper it calls, transitively (None
+    for one whose source cannot be read)."""
+    trees, seen, pending = [], set(), [fn]
+    while pending:
+        function = pending.pop()
+        if function in seen:
+            continue
+        seen.add(function)
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(function)))
+        except (OSError, TypeError, SyntaxError):
+            trees.append(None)
+            continue
+        trees.append(tree)
+        scope = getattr(function, "__globals__", {})
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                helper = getattr(scope.get(node.func.id), "py_func", None)
+                if helper is not None:
+                    pending.append(helper)
+    return trees

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from numba.core import types
 
+from ..block.compiled import code_size
 from ..block.function_cache import in_cache, use_library_cache
 from ..paths import cache_dir
 from ..registry import load_library
@@ -116,7 +117,9 @@ def missing_functions(plans) -> list[tuple]:
                 name = _claim_name(dispatcher)
                 known = missing.get(name, (block_type, fn, []))
                 missing[name] = (known[0], known[1], sorted(set(known[2]) | set(lacking), key=str))
-    return list(missing.values())
+    # the largest first: the last function taken then ends about when the others' do
+    # (the main job's ILC update alone is a sixth of its functions' compile)
+    return sorted(missing.values(), key=lambda task: -code_size(_python(library, task)))
 
 
 def compile_claimed(tasks, claims: Path, library) -> None:
@@ -135,6 +138,11 @@ def _dispatcher(library, block_type: str, fn: str):
     dispatcher = library[block_type].compiled_function(fn).dispatcher
     use_library_cache(dispatcher)
     return dispatcher
+
+
+def _python(library, task) -> object:
+    block_type, fn, _ = task
+    return library[block_type].compiled_function(fn).python
 
 
 def _claim_name(dispatcher) -> str:
