@@ -130,8 +130,10 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
     if duration is not None and not duration > 0:
         raise UserError(f"--duration must be positive, got {duration}")
     t0 = time.perf_counter()
+    from_file = isinstance(graph, (str, Path))        # only a graph file's nodes can run as processes
     model = graph if isinstance(graph, Model) else load_model(graph, set_args=list(set_args), profile=profile,
-                                                                frame=frame, on_graph=zygote.graph_read)
+                                                                frame=frame,
+                                                                on_graph=zygote.graph_read if from_file else None)
     seconds = duration if duration is not None else model.duration
     if seconds is None:
         raise UserError(f"{_label(graph, model)}: no duration; give --duration SECONDS or 'duration:' "

@@ -4,9 +4,10 @@ Typing a kernel compiles each block function it calls when it first meets the ca
 another in this process: on a fresh cache that is about half of the main job's start-up. But
 every argument's numba type is known before the kernel is typed (the layout says each
 variable's pool and shape), so the functions the cache lacks are compiled first, by this
-process and by helper processes (`python -m pipeline.compiler.parallel CLAIMS PARENT`), each taking the
-next function nobody has claimed. Each saves what it compiled in the block functions' cache
-(pipeline.block.function_cache), where the kernel's typing then finds it.
+process and by helper processes (`python -m pipeline.compiler.parallel CLAIMS PARENT`, the
+tasks in CLAIMS/.tasks), each taking the next function nobody has claimed. Each saves what it
+compiled in the block functions' cache (pipeline.block.function_cache), where the kernel's
+typing then finds it.
 
 Nothing a kernel computes depends on which process compiled a function: each is compiled alone
 for the same signature (its cache key), as the kernel's own typing would have. If a helper fails
@@ -36,6 +37,8 @@ POOL_TYPES = {"f": types.float64, "i": types.int64, "b": types.boolean}
 #: fewer missing functions than this are left to the kernel's typing: a helper process costs
 #: about a second to start (interpreter, numba, the block library)
 MIN_MISSING = 4
+#: the file of the claims folder that holds the tasks (claims are named after functions: no dot first)
+TASKS = ".tasks"
 
 
 def helpers_available(sharing: int = 1) -> int:
@@ -80,15 +83,14 @@ def compile_ahead(plans, helpers: int | None = None) -> int:
     if len(missing) < MIN_MISSING or helpers < 1:
         return len(missing)              # the kernel's typing compiles them, one after another
     with tempfile.TemporaryDirectory(prefix="rehabflow-claims-") as claims:
-        env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache_dir()))
-        processes = [subprocess.Popen([sys.executable, "-m", __name__, claims, str(os.getpid())],
-                                      stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL, env=env)
-                     for _ in range(helpers)]
+        (Path(claims) / TASKS).write_bytes(pickle.dumps(missing))
+        processes = []
         try:
-            for process in processes:
-                process.stdin.write(pickle.dumps(missing))
-                process.stdin.close()
+            for _ in range(helpers):
+                processes.append(_start_helper(claims))
+        except OSError:          # no helper could start (a process limit): this process does it all
+            pass
+        try:
             compile_claimed(missing, Path(claims), load_library())
             for process in processes:
                 process.wait()
@@ -149,9 +151,17 @@ def _claim_name(dispatcher) -> str:
     return f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
 
 
+def _start_helper(claims: str) -> subprocess.Popen:
+    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache_dir()))
+    return subprocess.Popen([sys.executable, "-m", __name__, claims, str(os.getpid())],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=env)
+
+
 def _helper(claims: str, parent: int) -> None:
+    """A helper process: the tasks are in the claims folder's TASKS file."""
     die_with_parent(parent)
-    compile_claimed(pickle.load(sys.stdin.buffer), Path(claims), load_library())
+    compile_claimed(pickle.loads((Path(claims) / TASKS).read_bytes()), Path(claims), load_library())
 
 
 if __name__ == "__main__":

@@ -49,8 +49,10 @@ def ahead(plans, helpers=None):                     # stands in for Session's co
         parallel.compile_ahead(plans, helpers=1)
     elif mode == "helper":                          # a helper alone, by its command line
         with tempfile.TemporaryDirectory() as claims:
+            with open(os.path.join(claims, parallel.TASKS), "wb") as out:
+                pickle.dump(tasks, out)
             subprocess.run([sys.executable, "-m", "pipeline.compiler.parallel", claims, str(os.getpid())],
-                           input=pickle.dumps(tasks), check=True)
+                           check=True)
     seen["compiled_ahead"] = {name: sum(d.stats.cache_misses.values()) for name, d in seen["functions"].items()}
 
 session_module.compile_ahead = ahead
@@ -112,6 +114,7 @@ def test_the_helpers_a_compile_may_use_share_the_cpus():
 
 
 def test_a_helper_given_nothing_to_do_leaves_at_once(tmp_path):
+    (tmp_path / parallel.TASKS).write_bytes(pickle.dumps([]))
     done = subprocess.run([sys.executable, "-m", "pipeline.compiler.parallel", str(tmp_path), str(os.getpid())],
-                          input=pickle.dumps([]), cwd=ROOT, capture_output=True, timeout=60)
+                          cwd=ROOT, capture_output=True, timeout=60)
     assert done.returncode == 0, done.stderr.decode()
