@@ -18,7 +18,7 @@ from .progress import SampleProgress
 from .recording.writer import Recorder, default_path
 from .runtime import Result, Session, resolve_signal
 from .transport.launcher import run_over_zenoh
-from .transport.zygote import Zygote, available as zygote_available
+from .transport.zygote import EarlyZygote
 from .block import RunContext
 from .signals import SignalWatch, terminate_on_sigterm
 from .runtime.pacing import LiveOptions
@@ -63,7 +63,7 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         speed: float | None = None, live: bool = False, arming: str = "never", shadow: bool = False,
         changes=(), record: str | Path | None = None, record_taps=(), placement: str = "auto", argv=(),
         view=None, listeners=(), foxglove: bool = False, progress=None, warn=None,
-        run_context=None) -> RunReport:
+        run_context=None, zygote: EarlyZygote | None = None) -> RunReport:
     """Run a graph (a file, an in-memory mapping, or a validated Model).
 
     duration: seconds of sample clock (default: the graph's `duration:`); frame: samples per
@@ -82,14 +82,15 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
     opens), operator (when run_context.operator_armed is set); shadow: every actuator disarmed,
     recording what it would have sent; run_context: the pipeline.block.RunContext whose events
     the operator sets (arm, emergency stop), in this process or, over zenoh, published to every
-    node.
+    node; zygote: a transport.zygote.EarlyZygote its caller made (the command line reads the
+    graph file and starts it before importing the engine), else the run makes its own.
 
     SIGTERM ends the run like Ctrl-C (I/O blocks safe, then the recording closed with an end
     record saying so) and raises runtime.ending.Terminated.
     """
     previous = terminate_on_sigterm()      # from the start: a SIGTERM while compiling ends cleanly too
     run_context = run_context or RunContext()
-    zygote = EarlyZygote(placement, live)
+    zygote = zygote or EarlyZygote(placement, live)
     try:
         with SignalWatch(run_context.estop):  # Ctrl-C or SIGTERM: actuators stop at once
             return _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow,
@@ -99,27 +100,6 @@ def run(graph: str | Path | dict | Model, *, duration: float | None = None, fram
         zygote.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-
-
-class EarlyZygote:
-    """The zygote that forks a run's node processes (transport/zygote.py) takes ~0.8 s to warm
-    up: a run whose graph file has several nodes (or that is live, or asked for processes)
-    starts it as soon as the file is read, and it warms up while this process checks the graph."""
-
-    def __init__(self, placement: str, live: bool):
-        self.placement, self.live = placement, live
-        self.zygote: Zygote | None = None
-
-    def graph_read(self, flat) -> None:
-        over_zenoh = self.placement == "processes" or (
-            self.placement == "auto" and (self.live or len(flat.nodes or {}) > 1))
-        if over_zenoh and self.zygote is None and zygote_available():
-            self.zygote = Zygote()
-
-    def close(self) -> None:
-        """Close it, whether the launcher used it (it closes it too) or the run never started."""
-        if self.zygote is not None:
-            self.zygote.close()
 
 
 def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arming, shadow, changes,

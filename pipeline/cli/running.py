@@ -50,11 +50,7 @@ def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm,
         record_taps, in_process, over_zenoh, threads, view, rrd, view_serve, view_bind, foxglove, quiet):
     from pathlib import Path
 
-    from ..block import RunContext
-    from ..progress import progress_bar
-    from ..runner import run as run_graph
-    from ..view.sinks import Targets
-    from .live_display import LiveDisplay
+    from ..transport.zygote import EarlyZygote
     chosen = [name for name, flag in (("--in-process", in_process), ("--zenoh", over_zenoh),
                                       ("--threads", threads)) if flag]
     if len(chosen) > 1:
@@ -68,6 +64,15 @@ def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm,
         raise UserError("--arm and --shadow are for live runs", hint="add --live")
     if arm and shadow:
         raise UserError("--arm and --shadow exclude each other", allowed="one of them")
+    # a run over zenoh forks its nodes from a zygote: it warms up while this process imports the engine
+    zygote = EarlyZygote(placement, live)
+    zygote.read(graph, set_args, profile)
+
+    from ..block import RunContext
+    from ..progress import progress_bar
+    from ..runner import run as run_graph
+    from ..view.sinks import Targets
+    from .live_display import LiveDisplay
     controls = RunContext()
     arming = "never" if shadow else "auto" if arm else "operator" if sys.stdin.isatty() else "never"
     display = [LiveDisplay(pace or 1.0, controls=controls)] if paced and not quiet else []
@@ -79,7 +84,7 @@ def run(graph, duration, frame, set_args, profile, save, taps, live, speed, arm,
                            record=record, record_taps=record_set, placement=placement, argv=sys.argv[1:],
                            view=targets, listeners=display, foxglove=foxglove, progress=advance,
                            warn=None if quiet else lambda text: click.echo(f"warning: {text}", err=True),
-                           run_context=controls)
+                           run_context=controls, zygote=zygote)
     if not quiet:
         for line in run_summary(report, show_taps=bool(taps)):
             click.echo(line)

@@ -37,7 +37,8 @@ import traceback
 
 import setproctitle
 
-from ..registry import load_library
+from ..errors import UserError
+from ..graph import load_graph
 from ..signals import die_with_parent
 
 #: the signals the zygote ignores; each node gets them back as the zygote's own interpreter had
@@ -155,6 +156,37 @@ class Zygote:
             self._asked.clear()
 
 
+class EarlyZygote:
+    """The zygote takes ~0.8 s to warm up: a run whose graph file has several nodes (or that is
+    live, or asked for processes) starts it as soon as the file is read (`graph_read`), even
+    before the engine is imported (`read`, from the command line), and it warms up meanwhile.
+    The launcher then forks the nodes from it."""
+
+    def __init__(self, placement: str, live: bool):
+        self.placement, self.live = placement, live
+        self.zygote: Zygote | None = None
+
+    def read(self, graph, set_args=(), profile=None) -> None:
+        """Read the graph file ahead of the run; a file the run will refuse starts nothing (the
+        run reads it again, and says why)."""
+        try:
+            flat = load_graph(graph, set_args=list(set_args), profile=profile)
+        except (UserError, OSError, ValueError):
+            return
+        self.graph_read(flat)
+
+    def graph_read(self, flat) -> None:
+        over_zenoh = self.placement == "processes" or (
+            self.placement == "auto" and (self.live or len(flat.nodes or {}) > 1))
+        if over_zenoh and self.zygote is None and available():
+            self.zygote = Zygote()
+
+    def close(self) -> None:
+        """Close it, whether the launcher used it (it closes it too) or the run never started."""
+        if self.zygote is not None:
+            self.zygote.close()
+
+
 # ------------------------------------------------------------------ the zygote itself
 def _warm() -> None:
     """Import what a node imports, the block library included (each node validating its graph
@@ -162,6 +194,7 @@ def _warm() -> None:
     what every node forked from here then has (these imports are this function's purpose)."""
     for module in WARM_MODULES:
         importlib.import_module(module)
+    from ..registry import load_library       # here: the launcher's side imports no engine
     load_library()
     import numba
 

@@ -105,9 +105,11 @@ def alive(pid: int) -> bool:
 
 
 def test_a_split_run_starts_its_zygote_before_validating_and_a_refused_graph_leaves_none_behind(tmp_path, monkeypatch):
-    """The runner starts the zygote as soon as the graph file says it has several nodes
-    (pipeline.runner.EarlyZygote); a graph that validation then refuses must not leave it running."""
+    """A run starts the zygote as soon as the graph file says it has several nodes
+    (transport.zygote.EarlyZygote, from pipeline.runner or, before it imports the engine, from
+    the command line); a graph that validation then refuses must not leave it running."""
     import pipeline.runner as runner
+    import pipeline.transport.zygote as zygote_module
     from pipeline.errors import UserError
     started = []
 
@@ -115,7 +117,7 @@ def test_a_split_run_starts_its_zygote_before_validating_and_a_refused_graph_lea
         def __init__(self):
             super().__init__()
             started.append(self)
-    monkeypatch.setattr(runner, "Zygote", Recorded)
+    monkeypatch.setattr(zygote_module, "Zygote", Recorded)
     chain3 = (ROOT / "tests" / "transport" / "graphs" / "chain3.yaml").read_text()
     refused = tmp_path / "refused.yaml"
     refused.write_text(chain3.replace("{type: gain, gain: 2.5}", "{type: gain, gain: 2.5, gian: 1}"))
@@ -127,3 +129,15 @@ def test_a_split_run_starts_its_zygote_before_validating_and_a_refused_graph_lea
     one_node.write_text(chain3.split("nodes:")[0])
     runner.run(str(one_node), duration=0.1)
     assert len(started) == 1                          # an in-process run starts none
+    # read ahead by the command line: a file that cannot be read starts none (the run says why)
+    early = zygote_module.EarlyZygote("auto", live=False)
+    early.read(str(tmp_path / "missing.yaml"))
+    early.read(str(one_node))
+    assert early.zygote is None
+    split = tmp_path / "chain3.yaml"
+    split.write_text(chain3)
+    early.read(str(split))
+    assert len(started) == 2
+    report = runner.run(str(split), duration=0.1, zygote=early)      # the run forks its nodes from it
+    assert report.nodes == 3 and len(started) == 2
+    assert early.zygote.process.poll() is not None                     # and closes it
