@@ -20,6 +20,7 @@ import pickle
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from numba.core import types
@@ -29,7 +30,7 @@ from ..block.function_cache import in_cache, use_library_cache
 from ..paths import cache_dir
 from ..registry import load_library
 from ..signals import die_with_parent
-from .cache import kernel_in_cache
+from .cache import kernel_in_cache, load_kernel
 from .codegen import ahead_calls, loop_calls
 
 #: numba's type of a scalar read from each pool, and of the pools' arrays' elements
@@ -72,6 +73,20 @@ def _argument_type(layout, argument):
     if not entry.shape:                              # a scalar read from its pool
         return POOL_TYPES[entry.pool]
     return types.Array(POOL_TYPES[entry.pool], len(entry.shape), "C")   # pool_entry's type
+
+
+def load_kernels(plans, helpers: int | None = None) -> list:
+    """Each plan's kernel (pipeline.compiler.cache.Kernel), from the cache or compiled, the block
+    functions the cache lacks compiled ahead first (compile_ahead); the first kernel's seconds
+    include that."""
+    plans = list(plans)
+    start = time.perf_counter()
+    compile_ahead(plans, helpers)
+    ahead = time.perf_counter() - start
+    kernels = [load_kernel(plan.source, plan.block_classes()) for plan in plans]
+    if kernels:
+        kernels[0].seconds += ahead
+    return kernels
 
 
 def compile_ahead(plans, helpers: int | None = None) -> int:

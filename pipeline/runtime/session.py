@@ -11,8 +11,8 @@ import numpy as np
 
 from ..block import RunContext
 from ..changes import ParamChange
-from ..compiler import load_kernel, plan_node
-from ..compiler.parallel import compile_ahead
+from ..compiler import plan_node
+from ..compiler.parallel import load_kernels
 from ..errors import Loc, UserError, did_you_mean, one_of
 from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
@@ -49,11 +49,8 @@ class Session:
             ahead = [s for s in outputs if s in self.ahead]
             batched = [s for s in outputs if s in self.taps and s not in consumed_elsewhere]
             plans[node] = plan_node(model, node, outputs, self.frame, ahead, batched, self.batch_samples)
-        start = time.perf_counter()
-        compile_ahead(plans.values())        # what the cache lacks, on every CPU (compiler/parallel.py)
-        self.startup["compile_seconds"] += time.perf_counter() - start
-        for node, plan in plans.items():
-            kernel = load_kernel(plan.source, plan.block_classes())
+        # what the cache lacks compiled on every CPU first (compiler/parallel.py)
+        for (node, plan), kernel in zip(plans.items(), load_kernels(plans.values())):
             self.startup["compile_seconds"] += kernel.seconds
             self.startup["cached"] &= kernel.cached
             self.nodes[node] = Node(plan, kernel)

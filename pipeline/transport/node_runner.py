@@ -53,8 +53,8 @@ from dataclasses import dataclass
 import numpy as np
 import zenoh
 
-from ..compiler import load_kernel, plan_node
-from ..compiler.parallel import compile_ahead, helpers_available
+from ..compiler import plan_node
+from ..compiler.parallel import helpers_available, load_kernels
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
 from ..block import RunContext
@@ -695,10 +695,6 @@ def build_node(plan, name: str) -> Node:
     outputs = plan.node_signals(name)
     ahead = [sig for sig in outputs if sig in plan.ahead]
     node_plan = plan_node(plan.model, name, outputs, plan.frame, ahead)
-    start = time.perf_counter()
     # the session's other nodes compile beside this one: they share the CPUs
-    compile_ahead([node_plan], helpers=helpers_available(sharing=len(plan.model.nodes)))
-    compiled_ahead = time.perf_counter() - start
-    kernel = load_kernel(node_plan.source, node_plan.block_classes())
-    kernel.seconds += compiled_ahead
+    kernel, = load_kernels([node_plan], helpers=helpers_available(sharing=len(plan.model.nodes)))
     return Node(node_plan, kernel)

@@ -21,8 +21,8 @@ if len(sys.argv) > 2:                      # as if a block file had been edited
     function_cache.library_hash = lambda: sys.argv[2]
 from pipeline.validation import load_model
 from pipeline.runtime import Session
-import pipeline.runtime.session as session_module
-session_module.compile_ahead = lambda plans: 0     # the kernel's typing alone (test_parallel_compile.py: ahead)
+import pipeline.compiler.parallel as parallel
+parallel.compile_ahead = lambda plans, helpers=None: 0   # the kernel's typing alone (test_parallel_compile.py: ahead)
 session = Session(load_model(json.loads(sys.argv[1])))
 functions, linking = {}, {}
 for node in session.nodes.values():

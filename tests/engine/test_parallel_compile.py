@@ -32,21 +32,22 @@ PROBE = """
 import hashlib, json, os, pickle, subprocess, sys, tempfile
 import numpy as np
 from pipeline.compiler import parallel
-import pipeline.runtime.session as session_module
 from pipeline.runtime import Session
 from pipeline.validation import load_model
 
 mode = sys.argv[2]
 seen = {}
 
-def ahead(plans, helpers=None):                     # stands in for Session's compile_ahead
+real_compile_ahead = parallel.compile_ahead
+
+def ahead(plans, helpers=None):                     # stands in for compile_ahead (load_kernels calls it)
     plans = list(plans)
     seen["functions"] = {f"{cls.type}.{fn}": cls.compiled_function(fn).dispatcher
                          for plan in plans for cls, fn in parallel.call_signatures(plan)}
     tasks = parallel.missing_functions(plans)
     seen["missing"] = len(tasks)
     if mode == "ahead":                             # this process and one helper
-        parallel.compile_ahead(plans, helpers=1)
+        real_compile_ahead(plans, helpers=1)
     elif mode == "helper":                          # a helper alone, by its command line
         with tempfile.TemporaryDirectory() as claims:
             with open(os.path.join(claims, parallel.TASKS), "wb") as out:
@@ -55,7 +56,7 @@ def ahead(plans, helpers=None):                     # stands in for Session's co
                            check=True)
     seen["compiled_ahead"] = {name: sum(d.stats.cache_misses.values()) for name, d in seen["functions"].items()}
 
-session_module.compile_ahead = ahead
+parallel.compile_ahead = ahead
 result = Session(load_model(json.loads(sys.argv[1]))).run(3000)
 functions = seen["functions"]
 print(json.dumps({
