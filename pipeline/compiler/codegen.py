@@ -6,6 +6,7 @@ frames.
 """
 from __future__ import annotations
 
+from itertools import groupby
 from typing import TYPE_CHECKING
 
 import numba
@@ -16,7 +17,7 @@ from ..block.function_cache import library_hash
 if TYPE_CHECKING:
     from .plan import NodePlan
 
-KERNEL_FORMAT = 5   # bump when the generated code's conventions change
+KERNEL_FORMAT = 6   # bump when the generated code's conventions change
 
 
 def generate_source(plan: NodePlan) -> str:
@@ -46,27 +47,26 @@ def generate_source(plan: NodePlan) -> str:
     store = [f"counters[{p.counter}] = c{p.counter}" for p in ports]
     lines.append("    for i in range(n):")
     lines.append("        k = k0 + i")
-    body = []
+    pieces = []                                # (ratio, statements), in the loop's order
     for port in plan.inputs:
-        body += _tick(port.ratio, [
-            f"for j in range({port.width}):",
-            f"    {plan.signal_vars[port.signal]}[j] = {port.frame_var}[c{port.counter}, j]",
-            f"c{port.counter} += 1"])
+        pieces.append((port.ratio, _copy(f"{plan.signal_vars[port.signal]}[{{j}}]",
+                                         f"{port.frame_var}[c{port.counter}, {{j}}]", port.width)
+                       + [f"c{port.counter} += 1"]))
     uses_stop = False
     for position, info, fn, arguments in loop_calls(plan):
         uses_stop |= "stop" in info.cls.functions()[fn]
         call = f"{types[info.cls]}_{fn}({', '.join(map(_expression, arguments))})"
         # which block failed is recorded only before functions that can raise at all
         attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
-        body += _tick(model.ratio(info.name), attribution + [call])
+        pieces.append((model.ratio(info.name), attribution + [call]))
     for port in plan.outputs:
-        copy = [f"for j in range({port.width}):",
-                f"    {port.frame_var}[c{port.counter}, j] = {plan.signal_vars[port.signal]}[j]",
-                f"c{port.counter} += 1"]
+        copy = _copy(f"{port.frame_var}[c{port.counter}, {{j}}]", f"{plan.signal_vars[port.signal]}[{{j}}]",
+                     port.width) + [f"c{port.counter} += 1"]
         if port.batched:   # never past the end, even if a caller forgets to drain the batch
             copy = [f"if c{port.counter} < {port.frame_var}.shape[0]:"] + ["    " + line for line in copy]
-        body += _tick(port.ratio, copy)
+        pieces.append((port.ratio, copy))
     plan.uses_stop = uses_stop
+    body = _ticks(pieces)
     if uses_stop:
         body += ["if stop[0] != 0:"] + ["    " + line for line in store] + ["    return i + 1"]
     lines += ["        " + line for line in body]
@@ -77,10 +77,25 @@ def generate_source(plan: NodePlan) -> str:
     return "\n".join(lines)
 
 
-def _tick(ratio: int, statements: list[str]) -> list[str]:
-    if ratio == 1:
-        return statements
-    return [f"if k % {ratio} == 0:"] + ["    " + s for s in statements]
+def _ticks(pieces: list[tuple]) -> list[str]:
+    """The loop body: each slower rate's tick (k % ratio == 0) and sample index (k // ratio)
+    computed once per sample, and consecutive statements of one rate under one `if`. A test
+    and a branch per call made the main job's kernel thousands of blocks, and numba's passes
+    over them (liveness, SSA) and LLVM's grow faster than the blocks do."""
+    ratios = sorted({ratio for ratio, _ in pieces} - {1})
+    lines = [f"tick{r} = k % {r} == 0" for r in ratios] + [f"k{r} = k // {r}" for r in ratios]
+    for ratio, group in groupby(pieces, key=lambda piece: piece[0]):
+        statements = [line for _, piece in group for line in piece]
+        lines += statements if ratio == 1 else [f"if tick{ratio}:"] + ["    " + s for s in statements]
+    return lines
+
+
+def _copy(dst: str, src: str, width: int) -> list[str]:
+    """dst = src over a signal's width ({j}: the element): one statement for a scalar signal,
+    whose `for j in range(1)` loop cost numba and LLVM several blocks each."""
+    if width == 1:
+        return [f"{dst.format(j=0)} = {src.format(j=0)}"]
+    return [f"for j in range({width}):", f"    {dst.format(j='j')} = {src.format(j='j')}"]
 
 
 def loop_calls(plan: NodePlan) -> list[tuple]:
@@ -125,7 +140,7 @@ def _bound(plan: NodePlan, info, name: str):
     if binding.kind == "special":
         ratio = plan.model.ratio(info.name)
         if name == "k":
-            return "k" if ratio == 1 else f"k // {ratio}"
+            return "k" if ratio == 1 else f"k{ratio}"     # computed once per sample (_ticks)
         return "stop"
     if binding.kind in ("inputs", "input"):
         items = [plan.signal_vars[plan.model.driver[(info.name, port)]] for port in binding.names]

@@ -17,7 +17,7 @@ one array argument instead of four.
 """
 from numba.core import cgutils, types
 from numba.extending import intrinsic
-from numba.np.arrayobj import load_item, make_array, populate_array
+from numba.np.arrayobj import load_item
 
 
 @intrinsic
@@ -30,16 +30,13 @@ def pool_bytes(typingctx, block, offset, count, dtype):
     result = types.Array(elem, 1, "C")
 
     def codegen(context, builder, sig, args):
-        src = make_array(sig.args[0])(context, builder, value=args[0])
         offset = context.cast(builder, args[1], sig.args[1], types.intp)
         elem_type = context.get_data_type(elem)
-        data = builder.bitcast(builder.gep(src.data, [offset]), elem_type.as_pointer())
+        start = builder.gep(_field(context, builder, sig.args[0], args[0], "data"), [offset])
+        data = builder.bitcast(start, elem_type.as_pointer())
         count = context.cast(builder, args[2], sig.args[2], types.intp)
         itemsize = context.get_constant(types.intp, context.get_abi_sizeof(elem_type))
-        view = make_array(result)(context, builder)
-        populate_array(view, data=data, shape=[count], strides=[itemsize], itemsize=itemsize,
-                       meminfo=None)
-        return view._getvalue()
+        return _array_value(context, builder, result, data, [count], [itemsize], itemsize)
 
     return result(block, offset, count, dtype), codegen
 
@@ -57,16 +54,16 @@ def pool_entry(typingctx, pool, layout, lidx, shape):
     result = pool.dtype if nd == 0 else types.Array(pool.dtype, nd, "C")
 
     def codegen(context, builder, sig, args):
-        src = make_array(sig.args[0])(context, builder, value=args[0])
-        offsets = make_array(sig.args[1])(context, builder, value=args[1])
+        pool_data = _field(context, builder, sig.args[0], args[0], "data")
+        offsets = _field(context, builder, sig.args[1], args[1], "data")
         first = context.cast(builder, args[2], sig.args[2], types.intp)
 
         def at(offset):                           # L[lidx + offset]
             index = builder.add(first, context.get_constant(types.intp, offset))
-            return builder.load(builder.gep(offsets.data, [index]))
+            return builder.load(builder.gep(offsets, [index]))
 
         start = at(0)
-        data = builder.gep(src.data, [start])
+        data = builder.gep(pool_data, [start])
         if nd == 0:
             return load_item(context, builder, sig.args[0], data)
         minus_one = context.get_constant(types.intp, -1)
@@ -81,9 +78,30 @@ def pool_entry(typingctx, pool, layout, lidx, shape):
         for d in reversed(dims):
             strides.append(acc)
             acc = builder.mul(acc, d)
-        view = make_array(result)(context, builder)
-        populate_array(view, data=data, shape=dims, strides=strides[::-1], itemsize=itemsize,
-                       meminfo=None)
-        return view._getvalue()
+        return _array_value(context, builder, result, data, dims, strides[::-1], itemsize)
 
     return result(pool, layout, lidx, shape), codegen
+
+
+def _field(context, builder, array_type, value, name):
+    """One field of an array's struct value, without copying the struct to the stack."""
+    position = context.data_model_manager[array_type].get_field_position(name)
+    return builder.extract_value(value, position)
+
+
+def _array_value(context, builder, array_type, data, dims, strides, itemsize):
+    """The struct value of a view without memory-info (meminfo and parent null), built in
+    registers: populate_array builds it in a stack slot, and with ~400 entries in the main
+    job's kernel those slots made LLVM's SROA pass the largest part of its compile."""
+    model = context.data_model_manager[array_type]
+    value = cgutils.get_null_value(model.get_value_type())
+    nitems = context.get_constant(types.intp, 1)
+    for d in dims:
+        nitems = builder.mul(nitems, d)
+    intp = context.get_value_type(types.intp)
+    fields = {"nitems": nitems, "itemsize": itemsize, "data": data,
+              "shape": cgutils.pack_array(builder, dims, ty=intp),
+              "strides": cgutils.pack_array(builder, strides, ty=intp)}
+    for name, field in fields.items():
+        value = builder.insert_value(value, field, model.get_field_position(name))
+    return value

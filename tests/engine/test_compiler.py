@@ -124,10 +124,17 @@ def test_every_output_function_runs_before_any_update_and_slow_blocks_on_their_t
     output, update = body.index(f"{slow}_output(b3_x, s3)"), body.index(f"{slow}_update(b3_x, s2)")
     steps = [i for i, line in enumerate(body) if "_step(" in line]
     assert max(steps + [output]) < update          # every output (and step) before any update
-    # the 50 Hz blocks (rate transition and delay) run on every second base sample
-    for i, line in enumerate(body):
-        if line.startswith((slow + "_", alias(model, "rt", source) + "_")):
-            assert body[i - 1] == "if k % 2 == 0:"
+    # the 50 Hz blocks (rate transition and delay) run on every second base sample, the others
+    # on every sample
+    assert "tick2 = k % 2 == 0" in body and "k2 = k // 2" in body
+    loop = [line for line in source.split("for i in range(n):", 1)[1].splitlines() if line.strip()]
+    for i, line in enumerate(loop):
+        if "_step(" in line or "_output(" in line or "_update(" in line:
+            depth = len(line) - len(line.lstrip())
+            enclosing = next((outer.strip() for outer in reversed(loop[:i])
+                             if len(outer) - len(outer.lstrip()) < depth), "the loop")
+            slow_block = line.strip().startswith((slow + "_", alias(model, "rt", source) + "_"))
+            assert enclosing == ("if tick2:" if slow_block else "the loop"), line
     # at its own rate: the initial value, then the source one (50 Hz) sample later
     np.testing.assert_array_equal(Session(model).run(6).signals["slow.out"], [0.5, 1.0, 1.0])
 
