@@ -14,19 +14,6 @@ GRAPHS = ROOT / "graphs"
 # tests import the project as installed (pip install -e .); tests/ itself is never on sys.path
 # (only the project root, for tests.<folder>.<module> helpers), so tests/blocks cannot shadow blocks
 os.environ.setdefault("REHABFLOW_CACHE_DIR", str(Path.home() / ".cache" / "rehabflow-tests"))
-if os.environ.get("PYTEST_XDIST_WORKER"):
-    # the suite runs one worker per CPU (pytest_xdist_auto_num_workers): a cold compile in a
-    # worker starts no helper processes of its own, which would crowd the CPUs the live tests'
-    # deadlines need (pipeline/compiler/parallel.py)
-    os.environ.setdefault("REHABFLOW_COMPILE_HELPERS", "0")
-
-
-def pytest_xdist_auto_num_workers(config):
-    """`-n auto` (pyproject's addopts): one worker per CPU this process may use. Half the suite
-    waits on a sample clock paced by the wall clock (live runs, the stimulator, leases); with
-    twice as many workers as CPUs, their frames began hundreds of milliseconds late and they
-    failed, as they would on a loaded lab machine."""
-    return len(os.sched_getaffinity(0))
 
 
 def pytest_sessionstart(session):

@@ -27,7 +27,6 @@ from numba.core import types
 
 from ..block.compiled import code_size
 from ..block.function_cache import in_cache, use_library_cache
-from ..errors import UserError
 from ..paths import cache_dir
 from ..registry import load_library
 from ..signals import die_with_parent
@@ -43,26 +42,14 @@ MIN_MISSING = 4
 TASKS = ".tasks"
 
 
-#: at most this many helper processes, if set (0: none; the test suite's workers set it, being
-#: one process per CPU already)
-HELPERS_VARIABLE = "REHABFLOW_COMPILE_HELPERS"
-
-
 def helpers_available(sharing: int = 1) -> int:
     """The helper processes a compile may use: one per CPU this process may run on, but its own;
-    `sharing` processes that compile at the same time (a session's nodes) share the CPUs; never
-    more than $REHABFLOW_COMPILE_HELPERS."""
+    `sharing` processes that compile at the same time (a session's nodes) share the CPUs."""
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:
         cpus = os.cpu_count() or 1
-    helpers = max(cpus // max(sharing, 1) - 1, 0)
-    limit = os.environ.get(HELPERS_VARIABLE, "").strip()
-    if limit:
-        if not limit.isdigit():
-            raise UserError(f"${HELPERS_VARIABLE} is {limit!r}", allowed="a whole number ≥ 0 (0: no helper)")
-        helpers = min(helpers, int(limit))
-    return helpers
+    return max(cpus // max(sharing, 1) - 1, 0)
 
 
 def call_signatures(plan) -> dict[tuple, set]:

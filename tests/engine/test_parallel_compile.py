@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 
 from pipeline.compiler import parallel
-from pipeline.errors import UserError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -33,7 +32,6 @@ PROBE = """
 import hashlib, json, os, pickle, subprocess, sys, tempfile
 import numpy as np
 from pipeline.compiler import parallel
-from pipeline.errors import UserError
 from pipeline.runtime import Session
 from pipeline.validation import load_model
 
@@ -109,20 +107,11 @@ def test_compiling_ahead_leaves_the_kernel_its_own_code_and_changes_no_result(tm
     assert probe("ahead", tmp_path)["missing"] == 0
 
 
-def test_the_helpers_a_compile_may_use_share_the_cpus(monkeypatch):
-    monkeypatch.delenv(parallel.HELPERS_VARIABLE, raising=False)     # the suite's workers set it
+def test_the_helpers_a_compile_may_use_share_the_cpus():
     cpus = len(os.sched_getaffinity(0))
     assert parallel.helpers_available() == cpus - 1
     assert parallel.helpers_available(sharing=cpus) == 0
     assert parallel.helpers_available(sharing=10 * cpus) == 0
-    # $REHABFLOW_COMPILE_HELPERS caps them; it never adds helpers beyond the CPUs
-    monkeypatch.setenv(parallel.HELPERS_VARIABLE, "0")
-    assert parallel.helpers_available() == 0
-    monkeypatch.setenv(parallel.HELPERS_VARIABLE, str(10 * cpus))
-    assert parallel.helpers_available() == cpus - 1
-    monkeypatch.setenv(parallel.HELPERS_VARIABLE, "two")
-    with pytest.raises(UserError, match=r"(?s)REHABFLOW_COMPILE_HELPERS is 'two'.*a whole number ≥ 0"):
-        parallel.helpers_available()
 
 
 def test_a_helper_given_nothing_to_do_leaves_at_once(tmp_path):
