@@ -41,10 +41,13 @@ def generate_source(plan: NodePlan) -> str:
     lines += plan.layout.block_prologue()
     lines += [plan.layout.prologue_line(e) for e in plan.layout.entries.values()]
     ports = plan.inputs + plan.outputs
-    # frame counters live in locals (registers) and are stored for the runtime on return
+    batches = _batches(plan.outputs)
+    # frame counters live in locals (registers) and are stored for the runtime on return; the
+    # batched ports of one rate share one, their first's
+    counter = {p.counter: batch[0].counter for batch in batches.values() for p in batch}
     lines += [f"    c{p.counter} = counters[{p.counter}]" if p.batched else f"    c{p.counter} = 0"
-              for p in ports]
-    store = [f"counters[{p.counter}] = c{p.counter}" for p in ports]
+              for p in ports if counter.get(p.counter, p.counter) == p.counter]
+    store = [f"counters[{p.counter}] = c{counter.get(p.counter, p.counter)}" for p in ports]
     lines.append("    for i in range(n):")
     lines.append("        k = k0 + i")
     pieces = []                                # (ratio, statements), in the loop's order
@@ -60,11 +63,17 @@ def generate_source(plan: NodePlan) -> str:
         attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
         pieces.append((model.ratio(info.name), attribution + [call]))
     for port in plan.outputs:
-        copy = _copy(f"{port.frame_var}[c{port.counter}, {{j}}]", f"{plan.signal_vars[port.signal]}[{{j}}]",
-                     port.width) + [f"c{port.counter} += 1"]
-        if port.batched:   # never past the end, even if a caller forgets to drain the batch
-            copy = [f"if c{port.counter} < {port.frame_var}.shape[0]:"] + ["    " + line for line in copy]
-        pieces.append((port.ratio, copy))
+        if not port.batched:
+            pieces.append((port.ratio, _copy(f"{port.frame_var}[c{port.counter}, {{j}}]",
+                                             f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)
+                           + [f"c{port.counter} += 1"]))
+    for ratio, batch in batches.items():
+        c = f"c{batch[0].counter}"
+        copies = [line for port in batch for line in _copy(f"{port.frame_var}[{c}, {{j}}]",
+                                                           f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)]
+        # never past the end, even if a caller forgets to drain the batches
+        pieces.append((ratio, [f"if {c} < {batch[0].frame_var}.shape[0]:"]
+                       + ["    " + line for line in copies + [f"{c} += 1"]]))
     plan.uses_stop = uses_stop
     body = _ticks(pieces)
     if uses_stop:
@@ -75,6 +84,19 @@ def generate_source(plan: NodePlan) -> str:
     lines += ["    " + line for line in store]
     lines += ["    return n", ""]
     return "\n".join(lines)
+
+
+def _batches(outputs) -> dict[int, list]:
+    """{ratio: the batched output ports of that rate}. They fill in step, as many rows each as
+    the rate's ticks since the runtime last drained them, and it drains them all at once
+    (runtime.session: _Delivery.deliver): so one counter and one capacity test serve them all.
+    A counter and a test each made a kernel with every signal tapped hundreds of blocks and
+    multiply-assigned variables, which numba's SSA and liveness passes cost time per pair of."""
+    batches: dict[int, list] = {}
+    for port in outputs:
+        if port.batched:
+            batches.setdefault(port.ratio, []).append(port)
+    return batches
 
 
 def _ticks(pieces: list[tuple]) -> list[str]:

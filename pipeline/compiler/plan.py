@@ -30,7 +30,8 @@ class Port:
     frame_var: str
     counter: int      # index into the node's counter array
     #: samples accumulate over several calls (a tap only listeners read) until the runtime
-    #: drains the port; otherwise each call starts the frame afresh
+    #: drains the ports, all batched ones at once (those of one rate share the kernel's
+    #: counter); otherwise each call starts the frame afresh
     batched: bool = False
 
 

@@ -139,6 +139,31 @@ def test_every_output_function_runs_before_any_update_and_slow_blocks_on_their_t
     np.testing.assert_array_equal(Session(model).run(6).signals["slow.out"], [0.5, 1.0, 1.0])
 
 
+def test_batched_taps_of_one_rate_fill_together_and_never_past_their_capacity():
+    """Taps the runtime collects over several frames (batched ports): those of one rate share
+    the kernel's counter; stepped on without being drained, they stop at their capacity."""
+    model = load_model({"graph": "taps", "rate": 100.0, "frame": 4,
+                        "blocks": {"src": {"type": "sine_wave", "frequency": 3.0},
+                                   "fast": {"type": "gain", "gain": 2.0},
+                                   "rt": {"type": "rate_transition", "rate": 50.0},
+                                   "slow": {"type": "gain", "gain": -1.0}},
+                        "wires": ["src -> fast", "src -> rt -> slow"]})
+    reference = Session(model).run(40).signals
+    session = Session(model)
+    node = session.nodes["main"]
+    batched = [p for p in node.plan.outputs if p.batched]
+    assert {p.ratio for p in batched} == {1, 2} and len(batched) == 4
+    for k0 in range(0, 40, 4):                   # ten frames, never drained
+        node.step(k0, 4)
+    for port in batched:
+        rows = node.output_frame(port)
+        name = f"{port.signal[0]}.{port.signal[1]}"
+        assert 0 < len(rows) < 40 // port.ratio                         # stopped, not overflowed
+        np.testing.assert_array_equal(rows[:, 0], reference[name][: len(rows)])
+    for ratio in (1, 2):
+        assert len({len(node.output_frame(p)) for p in batched if p.ratio == ratio}) == 1
+
+
 def test_the_pools_share_one_aligned_memory_block():
     layout = Layout()
     layout.add("a", np.arange(3.0), (True,))
