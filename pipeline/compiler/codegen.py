@@ -62,18 +62,19 @@ def generate_source(plan: NodePlan) -> str:
         # which block failed is recorded only before functions that can raise at all
         attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
         pieces.append((model.ratio(info.name), attribution + [call]))
+
+    def row_out(port, counter: str) -> list[str]:       # the sample into row `counter` of its frame
+        return _copy(f"{port.frame_var}[{counter}, {{j}}]", f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)
+
     for port in plan.outputs:
         if not port.batched:
-            pieces.append((port.ratio, _copy(f"{port.frame_var}[c{port.counter}, {{j}}]",
-                                             f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)
-                           + [f"c{port.counter} += 1"]))
+            pieces.append((port.ratio, row_out(port, f"c{port.counter}") + [f"c{port.counter} += 1"]))
     for ratio, batch in batches.items():
         c = f"c{batch[0].counter}"
-        copies = [line for port in batch for line in _copy(f"{port.frame_var}[{c}, {{j}}]",
-                                                           f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)]
+        rows = [line for port in batch for line in row_out(port, c)]
         # never past the end, even if a caller forgets to drain the batches
         pieces.append((ratio, [f"if {c} < {batch[0].frame_var}.shape[0]:"]
-                       + ["    " + line for line in copies + [f"{c} += 1"]]))
+                       + ["    " + line for line in rows + [f"{c} += 1"]]))
     plan.uses_stop = uses_stop
     body = _ticks(pieces)
     if uses_stop:
@@ -90,8 +91,8 @@ def _batches(outputs) -> dict[int, list]:
     """{ratio: the batched output ports of that rate}. They fill in step, as many rows each as
     the rate's ticks since the runtime last drained them, and it drains them all at once
     (runtime.session: _Delivery.deliver): so one counter and one capacity test serve them all.
-    A counter and a test each made a kernel with every signal tapped hundreds of blocks and
-    multiply-assigned variables, which numba's SSA and liveness passes cost time per pair of."""
+    A counter and a test for each gave a kernel with every signal tapped hundreds of blocks and
+    of variables assigned twice, and numba's SSA and liveness passes take time for each pair."""
     batches: dict[int, list] = {}
     for port in outputs:
         if port.batched:
