@@ -112,7 +112,7 @@ def _run(graph, duration, frame, set_args, profile, taps, save, speed, live, arm
     t0 = time.perf_counter()
     from_file = isinstance(graph, (str, Path))        # only a graph file's nodes can run as processes
     model = graph if isinstance(graph, Model) else load_model(graph, set_args=list(set_args), profile=profile,
-                                                                frame=frame,
+                                                                frame=frame, read=zygote.flat,
                                                                 on_graph=zygote.graph_read if from_file else None)
     seconds = duration if duration is not None else model.duration
     if seconds is None:

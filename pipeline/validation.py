@@ -96,16 +96,19 @@ class Model:
         return [dst for dst, src in self.driver.items() if src == signal]
 
 
-def load_model(source, *, set_args=None, profile=None, frame=None, variables=None, on_graph=None) -> Model:
+def load_model(source, *, set_args=None, profile=None, frame=None, variables=None, on_graph=None,
+               read: FlatGraph | None = None) -> Model:
     """Read, expand and validate a graph: a Model, or a UserError listing every problem.
     on_graph(flat) is called with the graph as read, before it is checked (and before the block
-    library is imported): a run starts there what it will need and takes long to start."""
+    library is imported): a run starts there what it will need and takes long to start.
+    read: `source` already read without a mistake, with the same set_args and profile (the
+    command line reads the file before it imports the engine: transport.zygote.EarlyZygote)."""
     is_type = lambda t: t in load_library()
     if frame is not None and frame < 1:
         raise UserError(f"--frame must be ≥ 1, got {frame}", loc=Loc("--frame"), allowed="an integer ≥ 1")
     errors = Diagnostics()   # the graph file's own mistakes, reported with validation's
-    flat = load_graph(source, set_args=set_args, profile=profile, variables=variables, is_type=is_type,
-                      errors=errors)
+    flat = read if read is not None else load_graph(source, set_args=set_args, profile=profile,
+                                                    variables=variables, is_type=is_type, errors=errors)
     if on_graph is not None and flat is not None:
         on_graph(flat)
     load_library()

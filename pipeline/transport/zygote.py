@@ -165,15 +165,16 @@ class EarlyZygote:
     def __init__(self, placement: str, live: bool):
         self.placement, self.live = placement, live
         self.zygote: Zygote | None = None
+        self.flat = None        # the graph `read` read, which the run then validates
 
     def read(self, graph, set_args=(), profile=None) -> None:
         """Read the graph file ahead of the run; a file the run will refuse starts nothing (the
         run reads it again, and says why)."""
         try:
-            flat = load_graph(graph, set_args=list(set_args), profile=profile)
+            self.flat = load_graph(graph, set_args=list(set_args), profile=profile)
         except (UserError, OSError, ValueError):
             return
-        self.graph_read(flat)
+        self.graph_read(self.flat)
 
     def graph_read(self, flat) -> None:
         over_zenoh = self.placement == "processes" or (
