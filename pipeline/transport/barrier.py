@@ -64,9 +64,10 @@ class Barrier:
             if control.stop_now is not None:
                 raise control.stop_now
 
-    def linger(self, limit: float = LINGER) -> None:
+    def linger(self, limit: float = LINGER) -> list:
         """After finishing: keep the session (and its queued frames) alive until every other
-        member has finished, is lost, or `limit` seconds pass."""
+        member has finished, is lost, or `limit` seconds pass; the members it stopped waiting
+        for then (none if every other member ended)."""
         end = time.monotonic() + limit
         self.lingering = True
 
@@ -85,3 +86,4 @@ class Barrier:
             self._loop.wait_until(lambda: False, time.monotonic() + LAST_MESSAGES)
         except Exception:
             pass
+        return [member for member in self._membership.expected() if not ended(member)]

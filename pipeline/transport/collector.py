@@ -318,13 +318,8 @@ class Collector(Participant):
     def collect(self) -> Stop:
         """Until every node has ended and every frame they sent is in."""
         control = self.control
-
-        def finished():
-            if not all(member.done or member.state == MemberState.LOST for member in self.nodes()):
-                return False
-            return self._all_frames_in()
         self.state = "running"
-        self.loop.wait_until(finished)
+        self.loop.wait_until(self.ended)
         self.state = "finished"
         if self.recorder is not None:
             self._release(final=True)
@@ -340,6 +335,12 @@ class Collector(Participant):
         if control.stop_now is not None:
             return control.stop_now
         return Stop("stopped" if control.stop_at is not None else "complete", 0)
+
+    def ended(self) -> bool:
+        """Every node has ended (finished, failed or lost) and every frame they sent is in."""
+        if not all(member.done or member.state == MemberState.LOST for member in self.nodes()):
+            return False
+        return self._all_frames_in()
 
     def _all_frames_in(self) -> bool:
         if self._frames_deadline is None:

@@ -93,6 +93,7 @@ class Launcher:
         self.startup = {"compile_seconds": 0.0, "cached": True}
         self.children: dict = {}       # node -> Popen (processes) or Thread
         self.outcomes: dict = {}       # node -> Stop (threads)
+        self.runners: dict = {}        # node -> NodeRunner (threads)
         self.collector: Collector | None = None
         self._session_file = None
         self._log = log or (lambda text: print(f"rehabflow run: {text}", file=sys.stderr, flush=True))
@@ -160,6 +161,7 @@ class Launcher:
             runner = NodeRunner(self.plan, name, node=node, listen=listen, connect=connect,
                                 wait_for=wait_for, managed=True, connect_timeout=120.0,
                                 log=lambda text: self._log(f"node {name}: {text}"))
+            self.runners[name] = runner
             thread = threading.Thread(target=lambda: self.outcomes.__setitem__(name, runner.run()),
                                       name=f"rehabflow-node-{name}", daemon=True)
             thread.start()
@@ -264,10 +266,19 @@ class Launcher:
         if self._stop_sent_at is None:
             self._stop_sent_at = time.monotonic()
         deadline = time.monotonic() + STOP_GRACE + 6.0
+        said_finished = collector is None or collector.state == "finished"
         while time.monotonic() < deadline:
             if all(_exit_code(child, self.outcomes.get(name)) is not None
                    for name, child in self.children.items()):
                 break
+            if not said_finished and collector.ended():
+                # a run that failed before collecting (a node refused its device): the nodes
+                # linger for this observer's "finished" (barrier.linger), which collect() never said
+                said_finished = True
+                try:
+                    collector.control.publish_finished()
+                except Exception:
+                    pass
             if collector is not None:
                 try:
                     collector.loop.wait_until(lambda: False, time.monotonic() + POLL_CHILDREN)

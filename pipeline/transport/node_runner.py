@@ -257,7 +257,11 @@ class NodeRunner(Participant):
                                           bundled={output.name: output.bundled for output in self.outputs
                                                    if output.bundle_prefix is not None},
                                           **timing)
-        self.barrier.linger(2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect))
+        limit = 2.0 if outcome.state == "failed" else max(10.0, 2 * self.plan.live.reconnect)
+        waited_for = self.barrier.linger(limit)
+        if waited_for:
+            self.journal.note(f"left after {limit:g} s without the end of "
+                              + ", ".join(member.label for member in waited_for), loud=False)
         self.close()
         return outcome
 

@@ -144,6 +144,29 @@ nodes:
     assert tx.wait_for(lambda: not tx.processes_with(str(failing)), 20)
 
 
+def test_the_nodes_of_a_session_refused_before_it_ran_leave_without_waiting_out_their_linger(scratch, tmp_path):
+    """A device refusing the live run as its node starts: the launcher collected nothing, so
+    collect() never said it finished; it says so once every node has ended, and no node waits
+    its linger's limit for it (2 s a failed node, 10 s the others)."""
+    from pipeline.transport.control import Stop
+    from pipeline.transport.launcher import Launcher
+    from pipeline.validation import load_model
+    model = load_model({"graph": "refused", "rate": 1000, "frame": 10,
+                        "blocks": {"wave": {"type": "sine_wave", "frequency": 2.0},
+                                   "valve": {"type": "scratch_actuator", "journal": str(tmp_path / "j"),
+                                             "refuse_live": True}},
+                        "wires": ["wave -> valve"], "nodes": {"source": ["wave"], "device": ["valve"]}})
+    launcher = Launcher(model, graph=None, samples=1000, taps=model.signals(), threads=True, speed=1.0)
+    with pytest.raises(Stop):
+        launcher.prepare()
+    launcher.close()
+    assert launcher.outcomes["device"].state == "failed", launcher.outcomes
+    assert "cannot run live" in launcher.outcomes["device"].message
+    for name, runner in launcher.runners.items():
+        notes = [text for _, text in runner.journal.events]
+        assert not [text for text in notes if "without the end of" in text], (name, notes)
+
+
 def test_two_sessions_on_one_machine_never_mix(tx, chain, tmp_path):
     from pipeline.testing import run_graph
     from pipeline.transport import sessions
