@@ -271,3 +271,9 @@ def _run_node(argv: list[str], zygote: int, control: socket.socket, children: di
 
 if __name__ == "__main__":
     serve(int(sys.argv[1]), socket.socket(fileno=int(sys.argv[2])))
+    # nothing of the zygote's own needs tidying (it opened no session, no device: its nodes
+    # did, and they exit as nodes do), and an interpreter that loaded numba and zenoh takes
+    # 0.2 s to tear down, which every split run's end waited for
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
