@@ -114,6 +114,10 @@ def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = Fa
         "transport/link/tx/keep_alive": int(keep_alive),
         "adminspace/enabled": False,
         "timestamping/enabled": False,
+        # frames over 3 KiB between local processes go through shared memory; zenoh's default
+        # (lazy) sets its pool up at the first such put, which then stalled a simulation's
+        # frames by 10-20 ms mid-run (bench/speed_bench.py's split: 52% -> 59% of one process)
+        "transport/shared_memory/mode": "init",
     }
     if gossip:
         # peers learn each other's locators from the router; they only ever learn what they
