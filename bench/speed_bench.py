@@ -18,8 +18,8 @@ tree needs no venv of its own: the same interpreter and packages run its code).
    the summary) against the same graph's fused kernel called directly over the 600 s in one
    frame (bench/emg_bench.py's figure, here measured in the same rounds);
 4. split simulations: tests/transport/graphs/chain3.yaml in three node processes against one
-   process, as fast as possible, and the same split with feedback between nodes through a delay
-   of one graph frame; the warm start of three nodes.
+   process, as fast as possible, over 600 s and 6,000 s, and the same split with feedback between
+   nodes through a delay of one graph frame; the warm start of three nodes.
 """
 from __future__ import annotations
 
@@ -130,7 +130,7 @@ def as_typed(tree: Path, rounds: int, scratch: Path) -> None:
 
 
 def split(tree: Path, rounds: int, scratch: Path) -> None:
-    print(f"4. split simulations, {CHAIN3}, 600 s as fast as possible:", flush=True)
+    print(f"4. split simulations, {CHAIN3}, as fast as possible:", flush=True)
     cache = scratch / "warm-head"
     feedback = scratch / "chain3_feedback.yaml"
     text = (ROOT / CHAIN3).read_text()
@@ -139,15 +139,18 @@ def split(tree: Path, rounds: int, scratch: Path) -> None:
     text = text.replace("  - mix -> lp -> g -> out", "  - mix -> lp -> g -> out -> back -> mix.in3")
     text = text.replace("control: [g, out]", "control: [g, out, back]")
     feedback.write_text(text)
-    for graph in (CHAIN3, str(feedback)):
+    # feed-forward over 600 s (its one-process loop is 35 ms: the session's first frames weigh)
+    # and over 6,000 s (the steady state); the feedback split at 25x real time, over 600 s only
+    for graph, seconds in ((CHAIN3, 600), (CHAIN3, 6000), (str(feedback), 600)):
         ratios, starts = [], []
         for r in range(rounds):
-            one, _ = cli(tree, ["run", graph, "--duration", "600", "--in-process"], cache)
-            three, wall = cli(tree, ["run", graph, "--duration", "600"], cache)
+            duration = ["--duration", str(seconds)]
+            one, _ = cli(tree, ["run", graph, *duration, "--in-process"], cache)
+            three, wall = cli(tree, ["run", graph, *duration], cache)
             ratios.append(one["loop"] / three["loop"])
             starts.append(three["startup"])
-            print(f"   round {r + 1} {Path(graph).name}: one process {600 / one['loop']:,.0f}× real time, "
-                  f"three {600 / three['loop']:,.0f}× ({100 * one['loop'] / three['loop']:.0f}%); "
+            print(f"   round {r + 1} {Path(graph).name}, {seconds:,} s: one process {seconds / one['loop']:,.0f}× "
+                  f"real time, three {seconds / three['loop']:,.0f}× ({100 * one['loop'] / three['loop']:.0f}%); "
                   f"three nodes' start-up {three['startup']:.2f} s", flush=True)
         print(f"   median {100 * statistics.median(ratios):.0f}% of one process; warm start {statistics.median(starts):.2f} s",
               flush=True)
