@@ -115,8 +115,8 @@ def zenoh_config(mode: str = "peer", listen=(), connect=(), *, gossip: bool = Fa
         "adminspace/enabled": False,
         "timestamping/enabled": False,
         # frames over 3 KiB between local processes go through shared memory; zenoh's default
-        # (lazy) sets its pool up at the first such put, which then stalled a simulation's
-        # frames by 10-20 ms mid-run (bench/speed_bench.py's split: 52% -> 59% of one process)
+        # (lazy) sets its pool up at the first such put, and one put of a simulation then
+        # stalled 8-17 ms mid-run (bench/speed_bench.py's 600 s split: 52% -> 56-59% of one process)
         "transport/shared_memory/mode": "init",
     }
     if gossip:

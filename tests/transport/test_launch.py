@@ -157,9 +157,11 @@ def test_the_nodes_of_a_session_refused_before_it_ran_leave_without_waiting_out_
                                              "refuse_live": True}},
                         "wires": ["wave -> valve"], "nodes": {"source": ["wave"], "device": ["valve"]}})
     launcher = Launcher(model, graph=None, samples=1000, taps=model.signals(), threads=True, speed=1.0)
-    with pytest.raises(Stop):
-        launcher.prepare()
-    launcher.close()
+    try:
+        with pytest.raises(Stop):
+            launcher.prepare()
+    finally:                       # its node threads end with the close, whatever prepare() did
+        launcher.close()
     assert launcher.outcomes["device"].state == "failed", launcher.outcomes
     assert "cannot run live" in launcher.outcomes["device"].message
     for name, runner in launcher.runners.items():
