@@ -44,10 +44,11 @@ def generate_source(plan: NodePlan) -> str:
     batches = _batches(plan.outputs)
     # frame counters live in locals (registers) and are stored for the runtime on return; the
     # batched ports of one rate share one, their first's
-    counter = {p.counter: batch[0].counter for batch in batches.values() for p in batch}
+    shared = {p.counter: batch[0].counter for batch in batches.values() for p in batch}
+    local = {p.counter: shared.get(p.counter, p.counter) for p in ports}     # port's counter -> its local
     lines += [f"    c{p.counter} = counters[{p.counter}]" if p.batched else f"    c{p.counter} = 0"
-              for p in ports if counter.get(p.counter, p.counter) == p.counter]
-    store = [f"counters[{p.counter}] = c{counter.get(p.counter, p.counter)}" for p in ports]
+              for p in ports if local[p.counter] == p.counter]
+    store = [f"counters[{p.counter}] = c{local[p.counter]}" for p in ports]
     lines.append("    for i in range(n):")
     lines.append("        k = k0 + i")
     pieces = []                                # (ratio, statements), in the loop's order

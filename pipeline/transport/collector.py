@@ -65,6 +65,7 @@ class Collector(Participant):
         self._frames_deadline: float | None = None
         self.lost_nodes: list = []
         self.failures: list = []
+        self._said_finished = False
 
     def declare(self) -> None:
         model, session_id = self.plan.model, self.session_id
@@ -323,8 +324,7 @@ class Collector(Participant):
         self.state = "finished"
         if self.recorder is not None:
             self._release(final=True)
-        control.flush_progress()
-        control.publish_finished()
+        self._say_finished()
         if self.failures:
             return Stop("failed", 1, self.failures[0][1])
         # a node whose token went counts as lost at once, though on_lost waits LOST_GRACE (a
@@ -341,6 +341,21 @@ class Collector(Participant):
         if not all(member.done or member.state == MemberState.LOST for member in self.nodes()):
             return False
         return self._all_frames_in()
+
+    def finish_if_ended(self) -> None:
+        """Say "finished" once the session has ended, for a launcher closing a run that never
+        got to collect() (a node refused its device before it): the nodes linger until this
+        observer says so (barrier.linger)."""
+        if not self._said_finished and self.ended():
+            self._say_finished()
+
+    def _say_finished(self) -> None:
+        """Tell the session this observer finished (once): the nodes' credit, then "finished"."""
+        if self._said_finished:
+            return
+        self._said_finished = True
+        self.control.flush_progress()
+        self.control.publish_finished()
 
     def _all_frames_in(self) -> bool:
         if self._frames_deadline is None:

@@ -266,20 +266,15 @@ class Launcher:
         if self._stop_sent_at is None:
             self._stop_sent_at = time.monotonic()
         deadline = time.monotonic() + STOP_GRACE + 6.0
-        said_finished = collector is None or collector.state == "finished"
         while time.monotonic() < deadline:
             if all(_exit_code(child, self.outcomes.get(name)) is not None
                    for name, child in self.children.items()):
                 break
-            if not said_finished and collector.ended():
-                # a run that failed before collecting (a node refused its device): the nodes
-                # linger for this observer's "finished" (barrier.linger), which collect() never said
-                said_finished = True
-                try:
-                    collector.control.publish_finished()
-                except Exception:
-                    pass
             if collector is not None:
+                try:
+                    collector.finish_if_ended()       # the nodes linger until it says so
+                except Exception:                     # its session may be closing
+                    pass
                 try:
                     collector.loop.wait_until(lambda: False, time.monotonic() + POLL_CHILDREN)
                 except Exception:
