@@ -20,7 +20,10 @@ def pytest_sessionstart(session):
     """The project's bytecode, written once: the suite starts hundreds of Python processes
     (nodes, `rehabflow` commands), and where PYTHONDONTWRITEBYTECODE is set (as on the CI
     machine) nothing writes it, so each compiled the ~170 modules it imports from source
-    again (0.2-0.3 s of CPU per process)."""
+    again (0.2-0.3 s of CPU per process). Under pytest-xdist only the controller writes it,
+    not every worker again."""
+    if hasattr(session.config, "workerinput"):
+        return
     for folder in ("pipeline", "blocks", "tests"):
         compileall.compile_dir(ROOT / folder, quiet=1)
 
