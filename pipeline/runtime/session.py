@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import queue
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,7 @@ from .ending import Ending, ending_of
 from .lab import LabModel
 from .listener import Result, _Collector
 from .node import Node, RunFailure
+from ..heap import frozen_heap
 from .pacing import LiveOptions, Pacer, pacing_priority
 from .schedule import Schedule, ticks
 
@@ -127,7 +129,9 @@ class Session:
             if pacer is not None:
                 for node in self.nodes.values():
                     node.warm_up()
-            with pacing_priority(live.priority if pacer is not None else "normal") as (spin, _):
+            # live: no garbage collection pause over the objects that exist before it starts
+            with pacing_priority(live.priority if pacer is not None else "normal") as (spin, _), \
+                    (frozen_heap() if pacer is not None else nullcontext()):
                 if pacer is not None:
                     pacer.spin = spin
                     pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts

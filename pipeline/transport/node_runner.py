@@ -48,6 +48,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,7 @@ from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encod
 from ..block import RunContext
 from ..runtime import Node, RunFailure, ticks
 from ..runtime.lab import LabModel
+from ..heap import frozen_heap
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .bundle import bundle_key, encode_bundle, entry_prefix
@@ -188,6 +190,7 @@ class NodeRunner(Participant):
     def run(self) -> Stop:
         """The whole life of the node: returns how it ended (state, exit status, message)."""
         outcome = None
+        heap = ExitStack()
         try:
             self.open()
             try:
@@ -206,6 +209,7 @@ class NodeRunner(Participant):
                 if self.plan.live.live:
                     self.node.warm_up()          # every kernel has run once before anything arms
                     self.tuning.warm_up()        # and every tunable parameter's change path
+                    heap.enter_context(frozen_heap())    # collected before it says it is ready
             except Exception as exc:
                 raise _failure(self.name, exc) from exc
             self.declare()
@@ -247,6 +251,7 @@ class NodeRunner(Participant):
         except Stop as stop:      # stopped while waiting for the others to join
             outcome = stop
         finally:
+            heap.close()
             self.close_node()
         if outcome.state != "failed":
             self.state = outcome.state if outcome.state != "complete" else "finished"

@@ -3,6 +3,7 @@ fixture for one test at a time, so the library's registry stays the shipped one)
 
 They are module attributes because a generated kernel imports the block classes it calls.
 """
+import gc
 import time
 
 import numpy as np
@@ -135,7 +136,9 @@ class ScratchActuator(IOBlock):
     closing in a journal file (so a test in another process can read them), and can take
     `delay` seconds per frame (a device that stalls, or a node that overruns).
 
-    journal lines: "open", "frame K0 N", "safe", "close"
+    journal lines: "open", "frame K0 N", "safe", "close"; with note_heap, "frame K0 N frozen" or
+    "frame K0 N collected" (whether its process's objects were out of the garbage collector's
+    passes: pipeline/heap.py)
     """
 
     type = "scratch_actuator"
@@ -144,7 +147,8 @@ class ScratchActuator(IOBlock):
     params = (Param("journal", "string", doc="file the block appends its calls to"),
               Param("delay", "float", default=0.0, unit="s", range="[0, 10]", doc="sleep per frame"),
               Param("safe_value", "float", default=0.0, doc="written by safe()"),
-              Param("refuse_live", "bool", default=False, doc="live_check refuses the run"))
+              Param("refuse_live", "bool", default=False, doc="live_check refuses the run"),
+              Param("note_heap", "bool", default=False, doc="each frame's line says whether the heap was frozen"))
     inputs = (In("in", width=1),)
 
     def live_check(self, ctx):
@@ -158,7 +162,8 @@ class ScratchActuator(IOBlock):
     def consume(self, k0, n, frames):
         if self.p.delay:
             time.sleep(self.p.delay)
-        self._note(f"frame {k0} {n}")
+        heap = (" frozen" if gc.get_freeze_count() else " collected") if self.p.note_heap else ""
+        self._note(f"frame {k0} {n}{heap}")
 
     def safe(self):
         self._note(f"safe {self.p.safe_value:g}")

@@ -2,6 +2,7 @@
 is due, timed, overruns handled by the declared policy, and however the run ends (its end, an
 overrun, Ctrl-C, SIGTERM) the devices safe first, then the recording closed with an end record
 saying how. Wall-clock durations are never asserted; the order of events and the counts are."""
+import gc
 import os
 import signal
 import subprocess
@@ -177,3 +178,29 @@ def test_overrun_policy_stop_ends_a_session_over_zenoh_with_the_devices_safe(scr
     frames = [line for line in lines if line.startswith("frame")]
     assert len(frames) < 100                             # it stopped soon, not after 100 frames
     assert lines[-2:] == ["safe 0", "close"]
+
+
+def test_while_a_run_is_paced_the_objects_of_its_process_are_out_of_the_garbage_collectors_passes(scratch, tmp_path):
+    """A full collection goes over every object of the process and stops every thread meanwhile
+    (135-175 ms with the main job's kernels loaded): the objects that exist when a live run starts
+    are frozen while it runs (pipeline/heap.py), and given back to the collector when it ends. A
+    simulation leaves the collector alone. The actuator notes the heap's state at every frame."""
+    for live, heap in ((True, "frozen"), (False, "collected")):
+        journal = tmp_path / f"journal-{live}"
+        model = load_model(actuated(journal, note_heap=True))
+        Session(model).run(50, live=LiveOptions(speed=20.0) if live else None)
+        assert [line.split()[-1] for line in journal_of(journal) if line.startswith("frame")] == [heap] * 5
+        assert gc.get_freeze_count() == 0                  # everything given back at the end
+
+
+def test_the_nodes_of_a_live_session_over_zenoh_run_with_the_heap_frozen(scratch, tmp_path):
+    from pipeline.transport.launcher import run_over_zenoh
+    graph = actuated(tmp_path / "j", note_heap=True, live={"deadline_ms": 50})
+    graph["nodes"] = {"source": ["wave"], "drive": ["valve"]}
+    model = load_model(graph)
+    result, _ = run_over_zenoh(model, graph=None, samples=100, taps=[], threads=True, speed=1.0,
+                               live=LiveOptions.from_graph(model.flat.live, 1.0))
+    assert result.ending.outcome == "complete"
+    heap = [line.split()[-1] for line in journal_of(tmp_path / "j") if line.startswith("frame")]
+    assert heap == ["frozen"] * 10
+    assert gc.get_freeze_count() == 0                      # the last node to end gave it back

@@ -56,9 +56,12 @@ import termios
 import threading
 import time
 import tty
+from contextlib import ExitStack
 from dataclasses import asdict, replace
 from datetime import datetime, timezone
 from pathlib import Path
+
+from pipeline.heap import frozen_heap
 
 from .codec import (ELECTRODE_ERROR, EMERGENCY_SWITCH, MODULE_ERROR, StartChannelListMode,
                     StopChannelListMode)
@@ -102,6 +105,10 @@ class Rehastim2Emulator:
                                                "wall_clock": datetime.now(timezone.utc).isoformat(),
                                                "port": self.port, "options": asdict(self.options)})
         self._last_flush = 0.0
+        # a device never pauses: a garbage collection over its host process's objects (a test
+        # process holds millions: a second) would stop its thread past the client's watchdog
+        self._heap = ExitStack()
+        self._heap.enter_context(frozen_heap(collect=False))
         self._thread = threading.Thread(target=self._run, name="rehastim2-emulator", daemon=True)
         self._thread.start()
 
@@ -126,6 +133,7 @@ class Rehastim2Emulator:
             if self._log_file is not None:
                 self._log_file.close()
                 self._log_file = None
+        self._heap.close()
 
     def __enter__(self):
         return self
