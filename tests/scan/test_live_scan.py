@@ -29,6 +29,10 @@ from tests.netns import Namespace, why_unavailable
 from tests.scan.glove_outlet import readings
 from tests.stimulation.faults import outside_envelope
 
+# live runs against an emulated Rehastim2 (its 1.2 s watchdog, their frames' deadlines): run alone,
+# after the rest of the suite has run on every CPU (the README's test command)
+pytestmark = pytest.mark.serial
+
 ROOT = Path(__file__).resolve().parents[2]
 SUBJECT = ROOT / "graphs" / "subjects" / "subject2.yaml"
 ENVELOPE = {"max_current": 15, "max_pulse_width": 400, "max_charge": 6, "max_step": 5, "max_on": 20}   # subject 2's

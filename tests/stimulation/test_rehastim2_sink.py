@@ -20,6 +20,10 @@ from pipeline.cli.live_display import LiveDisplay
 from pipeline.errors import UserError
 from tests.stimulation.faults import STIM_LOOP, start_live, wait_stimulating
 
+# live runs against an emulated Rehastim2 (its 1.2 s watchdog, their frames' deadlines): run alone,
+# after the rest of the suite has run on every CPU (the README's test command)
+pytestmark = pytest.mark.serial
+
 ROOT = Path(__file__).resolve().parents[2]
 LIVE_GRAPH = ROOT / "graphs" / "emg_intent_live.yaml"
 RATIO = 50                 # stim_loop.yaml: 1000 Hz base rate, updates at 20 Hz
