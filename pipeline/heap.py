@@ -4,8 +4,8 @@ Python's full garbage collection goes over every object of the process and holds
 meanwhile, so every thread of it stops. With the main job's kernels loaded a process holds
 170,000-250,000 objects (numba's dispatchers, types and caches; the graph) and a full collection
 takes 135-175 ms on this machine; a process that loaded many graphs (a test run's) holds
-millions, and its collections take up to a second. A paced loop that met one started its frame that late, whatever its
-priority, and an emulated device stopped answering for as long.
+millions, and its collections take up to a second. A paced loop that met one started its frame
+that late, whatever its priority, and an emulated device stopped answering for as long.
 
 So a live run freezes (gc.freeze) every object that exists when it starts, after collecting them
 once: its collections go over what the run itself allocates, which is young and few, and the

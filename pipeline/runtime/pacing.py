@@ -247,4 +247,3 @@ def pacing_priority(priority: str):
         yield SPIN, "realtime"
     finally:
         os.sched_setscheduler(0, before[0], before[1])
-

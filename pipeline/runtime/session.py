@@ -15,12 +15,12 @@ from ..changes import ParamChange
 from ..compiler import plan_node
 from ..compiler.parallel import load_kernels
 from ..errors import Loc, UserError, did_you_mean, one_of
+from ..heap import frozen_heap
 from ..validation import Model, ahead_signals
 from .ending import Ending, ending_of
 from .lab import LabModel
 from .listener import Result, _Collector
 from .node import Node, RunFailure
-from ..heap import frozen_heap
 from .pacing import LiveOptions, Pacer, pacing_priority
 from .schedule import Schedule, ticks
 
@@ -130,8 +130,9 @@ class Session:
                 for node in self.nodes.values():
                     node.warm_up()
             # live: no garbage collection pause over the objects that exist before it starts
-            with pacing_priority(live.priority if pacer is not None else "normal") as (spin, _), \
-                    (frozen_heap() if pacer is not None else nullcontext()):
+            # (collected first, at the ordinary priority)
+            with (frozen_heap() if pacer is not None else nullcontext()), \
+                    pacing_priority(live.priority if pacer is not None else "normal") as (spin, _):
                 if pacer is not None:
                     pacer.spin = spin
                     pacer.t0 = time.monotonic() if start_at is None else start_at   # all open: it starts
