@@ -34,6 +34,15 @@ def host_packets(emulator) -> list:
     return [record.packet for record in emulator.received() if record.packet is not None]
 
 
+def kept_alive_to_its_end(emulator) -> bool:
+    """No watchdog timeout before the host's last packet. The device's watchdog runs out 1.2 s
+    after the host's last packet even once a run has ended (the real one then drops the PC), so
+    a test that looks more than 1.2 s after the run's last keep-alive (a loaded machine winds a
+    run down slower) sees that timeout, which says nothing about the run."""
+    last = max(record.t for record in emulator.received() if record.packet is not None)
+    return all(expiry > last for expiry in emulator.watchdog_timeouts())
+
+
 def asked_current(sample: int) -> float:
     """stim_loop.yaml's wave at an update: 10·sin(2π·0.5·t − π/2) + 10 mA, t = tick / 20 Hz."""
     t = (sample // RATIO) / 20.0
@@ -63,7 +72,7 @@ def test_nothing_is_sent_before_the_handshake_and_the_channel_list_only_once_arm
     assert StartChannelListMode not in kinds[:first_init]         # no update before the channel list
     armed = run.events.of("armed")
     assert len(armed) == 1 and armed[0]["by"] == "--arm"
-    assert rehastim2.watchdog_timeouts() == []
+    assert kept_alive_to_its_end(rehastim2)
 
 
 def test_the_operator_arms_and_until_then_the_link_is_kept_alive_and_nothing_stimulates(rehastim2):
@@ -84,7 +93,7 @@ def test_a_run_that_may_never_arm_stimulates_nothing(rehastim2):
     run = start_live(STIM_LOOP, rehastim2, arming="never", duration=3.0).join()
     assert run.error is None
     assert InitChannelListMode not in [type(p) for p in host_packets(rehastim2)]
-    assert rehastim2.pulses() == [] and rehastim2.watchdog_timeouts() == []
+    assert rehastim2.pulses() == [] and kept_alive_to_its_end(rehastim2)
     assert run.events.of("armed") == []
 
 
@@ -93,7 +102,7 @@ def test_shadow_never_arms_and_records_what_the_envelope_would_have_sent(rehasti
     run = start_live(STIM_LOOP, rehastim2, shadow=True, duration=3.0, record=out).join()
     assert run.error is None
     assert InitChannelListMode not in [type(p) for p in host_packets(rehastim2)]
-    assert rehastim2.pulses() == [] and rehastim2.watchdog_timeouts() == []
+    assert rehastim2.pulses() == [] and kept_alive_to_its_end(rehastim2)
     from pipeline.recording import load
     would = [e for e in load(out).events if e["kind"] == "would_send"]
     assert len(would) >= 40                                       # 3 s at 20 Hz, from the first frame
