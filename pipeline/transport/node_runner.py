@@ -58,10 +58,10 @@ from ..compiler import plan_node
 from ..compiler.parallel import helpers_available, load_kernels
 from ..errors import UserError
 from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
+from ..heap import frozen_heap
 from ..block import RunContext
 from ..runtime import Node, RunFailure, ticks
 from ..runtime.lab import LabModel
-from ..heap import frozen_heap
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .bundle import bundle_key, encode_bundle, entry_prefix
