@@ -32,6 +32,7 @@ def live_chain(tx, tmp_path):
     yield info, nodes, proc
 
 
+@pytest.mark.serial       # `rehabflow status` alone takes the machine's newest session: this one only if alone
 def test_status_lists_the_nodes_their_health_and_counters(tx, live_chain):
     info, nodes, _ = live_chain
     proc = tx.cli("status", "--session", info.session)
