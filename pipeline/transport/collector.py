@@ -346,7 +346,7 @@ class Collector(Participant):
         """Say "finished" once the session has ended, for a launcher closing a run that never
         got to collect() (a node refused its device before it): the nodes linger until this
         observer says so (barrier.linger)."""
-        if not self._said_finished and self.ended():
+        if self.ended():
             self._say_finished()
 
     def _say_finished(self) -> None:
