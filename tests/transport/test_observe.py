@@ -3,6 +3,7 @@ signal only another node reads while nobody taps it), recording over zenoh, a ro
 import json
 import os
 import re
+import shutil
 import time
 
 import numpy as np
@@ -32,8 +33,7 @@ def live_chain(tx, tmp_path):
     yield info, nodes, proc
 
 
-@pytest.mark.serial       # `rehabflow status` alone takes the machine's newest session: this one only if alone
-def test_status_lists_the_nodes_their_health_and_counters(tx, live_chain):
+def test_status_lists_the_nodes_their_health_and_counters(tx, live_chain, tmp_path):
     info, nodes, _ = live_chain
     proc = tx.cli("status", "--session", info.session)
     assert proc.returncode == 0, proc.stderr
@@ -43,8 +43,14 @@ def test_status_lists_the_nodes_their_health_and_counters(tx, live_chain):
     for name in ("acquire", "filter", "control"):
         row = next(line for line in lines if line.startswith(name))
         assert re.search(r"\brunning\s+yes\b", row), row
-    # without --session: the newest session on this machine (here the only one of this test)
-    assert tx.cli("status").returncode == 0
+    # without --session: the newest session running on this machine. Other tests' sessions may
+    # run beside this one, so it looks in a cache folder holding only this session's files
+    from pipeline.transport import sessions
+    alone = tmp_path / "cache"
+    shutil.copytree(sessions.folder() / info.session, alone / "sessions" / info.session)
+    proc = tx.cli("status", env={"REHABFLOW_CACHE_DIR": str(alone)})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"session {info.session}: 3 nodes"), proc.stdout
 
 
 def test_tap_shows_a_signal_and_a_node_publishes_it_only_while_tapped(tx, live_chain):
