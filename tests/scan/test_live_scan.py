@@ -29,8 +29,8 @@ from tests.netns import Namespace, why_unavailable
 from tests.scan.glove_outlet import readings
 from tests.stimulation.faults import outside_envelope
 
-# live runs paced by the wall clock against the emulated Rehastim2: run alone, after the rest of
-# the suite has run on every CPU (the README's test command)
+# live runs paced by the wall clock against the emulated Rehastim2: in a process of their own at
+# the ordinary priority, beside the rest of the suite compiling at a lower one (tests/run.py)
 pytestmark = pytest.mark.serial
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -20,8 +20,8 @@ from pipeline.cli.live_display import LiveDisplay
 from pipeline.errors import UserError
 from tests.stimulation.faults import STIM_LOOP, start_live, wait_stimulating
 
-# live runs paced by the wall clock against the emulated Rehastim2: run alone, after the rest of
-# the suite has run on every CPU (the README's test command)
+# live runs paced by the wall clock against the emulated Rehastim2: in a process of their own at
+# the ordinary priority, beside the rest of the suite compiling at a lower one (tests/run.py)
 pytestmark = pytest.mark.serial
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,8 +16,8 @@ from pipeline.errors import UserError
 from pipeline.runtime import RunFailure
 from tests.stimulation.faults import STIM_LOOP, TWO_NODES, start_live, stop_figure, wait_stimulating
 
-# live runs paced by the wall clock against the emulated Rehastim2: run alone, after the rest of
-# the suite has run on every CPU (the README's test command)
+# live runs paced by the wall clock against the emulated Rehastim2: in a process of their own at
+# the ordinary priority, beside the rest of the suite compiling at a lower one (tests/run.py)
 pytestmark = pytest.mark.serial
 
 

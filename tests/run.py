@@ -1,0 +1,61 @@
+"""The whole test suite, as the README runs it: `python -m tests.run [pytest options]`.
+
+Most of the suite's time is numba compiling kernels from a cold cache, on one CPU per pytest
+process: those tests run in one pytest-xdist worker per CPU (`-n auto`). The tests marked
+`serial` are live runs paced by the wall clock against the emulated Rehastim2, and a frame that
+starts late because compiles hold every CPU fails them. So they run beside the others, in one
+pytest process of their own at the ordinary priority, while the compiling workers run at a lower
+one (nice 10): the scheduler gives the live runs a CPU whenever they need one, the compiles the
+rest. Run one after the other instead, the suite took 1.35-1.37x as long on a 2-core machine.
+
+The compiling phase prints as it goes; the serial one's output follows once it has finished. The
+exit status is pytest's: 0 when both phases passed, else the first failing phase's.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+
+#: how much lower than the live runs' the compiling workers' priority is (nice increment)
+COMPILING_NICENESS = 10
+NO_TESTS_COLLECTED = 5         # pytest's exit status when an option selected none of a phase's tests
+
+
+def pytest(*args: str) -> list[str]:
+    return [sys.executable, "-m", "pytest", "-q", *args]
+
+
+def main(options: list[str]) -> int:
+    with tempfile.TemporaryFile(mode="w+", encoding="utf-8") as serial_output:
+        serial = subprocess.Popen(pytest("-m", "serial", *options), stdout=serial_output,
+                                  stderr=subprocess.STDOUT)
+        try:
+            compiling = subprocess.run(pytest("-n", "auto", "-m", "not serial", *options),
+                                       preexec_fn=lambda: os.nice(COMPILING_NICENESS)).returncode
+            serial.wait()
+        finally:                       # interrupted: the serial phase stops too
+            if serial.poll() is None:
+                serial.terminate()
+                serial.wait()
+        serial_output.seek(0)
+        print("\nthe tests marked serial (live runs against the emulated Rehastim2), run beside them:",
+              flush=True)
+        sys.stdout.write(serial_output.read())
+    return exit_status(compiling, serial.returncode)
+
+
+def exit_status(*phases: int) -> int:
+    """0 if every phase passed (or an option left it no test), else the first failure's status."""
+    failed = [status for status in phases if status not in (0, NO_TESTS_COLLECTED)]
+    if failed:
+        return failed[0]
+    return NO_TESTS_COLLECTED if all(status == NO_TESTS_COLLECTED for status in phases) else 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main(sys.argv[1:]))
+    except KeyboardInterrupt:
+        sys.exit(130)
