@@ -26,6 +26,12 @@ own, it is typed and lowered once for every graph that uses the block, and numba
 keeps it for the next process (`pipeline.block.function_cache`). Inlining at
 numba's level instead (`inline="always"`) typed and lowered it again at every call site, inside
 one huge function: the reach-to-grasp kernel's compile grew much faster than its block count.
+
+Only kernels call them, so numba builds them no entry point from Python and none from C (its
+CPython and cfunc wrappers were a fifth of their compile: the main job's 36 functions took 12.0 s
+against 15.1-15.5 s in one process). A kernel's source takes the dispatcher from
+`compiled_function(name).dispatcher`; the class attribute is the `Compiled` itself, and calling
+it from Python is a TypeError (a numba function without its wrapper would crash the process).
 """
 from __future__ import annotations
 
@@ -54,12 +60,13 @@ NUMBA_OPTIONS = {"error_model": "numpy", "nogil": True}
 
 class Compiled:
     """A block function marked `@compiled`: the Python function, its argument names, and the
-    numba dispatcher the kernels call (what the class attribute gives, like a staticmethod)."""
+    numba dispatcher the kernels call."""
 
     def __init__(self, fn):
         self.python = getattr(fn, "py_func", fn)
         self.args = tuple(inspect.signature(self.python).parameters)
-        self.dispatcher = njit(forceinline=True, **NUMBA_OPTIONS)(self.python)
+        self.dispatcher = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True,
+                               **NUMBA_OPTIONS)(self.python)
         self.name = self.python.__name__
         self._can_raise: bool | None = None
 
@@ -67,7 +74,12 @@ class Compiled:
         self.name = name
 
     def __get__(self, instance, owner=None):
-        return self.dispatcher
+        return self
+
+    def __call__(self, *args, **kwargs):
+        raise TypeError(f"the block function {self.python.__qualname__} runs in a node's kernel only "
+                        "(numba builds it no entry point from Python): run the block in a graph, "
+                        "or call its Python function, .python")
 
     def can_raise(self) -> bool:
         if self._can_raise is None:         # read once: every kernel's source asks, every start

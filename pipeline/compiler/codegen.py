@@ -35,7 +35,7 @@ def generate_source(plan: NodePlan) -> str:
     for cls, alias in types.items():
         lines.append(f"from {cls.__module__} import {cls.__name__} as {alias}")
         for fn in cls.functions():
-            lines.append(f"{alias}_{fn} = {alias}.{fn}")
+            lines.append(f"{alias}_{fn} = {alias}.compiled_function({fn!r}).dispatcher")
     lines += ["", "", "@njit(cache=True, error_model='numpy', nogil=True, boundscheck=False)",
               "def kernel(M, k0, n):"]
     lines += plan.layout.block_prologue()

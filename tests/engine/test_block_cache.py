@@ -24,7 +24,7 @@ from pipeline.runtime import Session
 import pipeline.compiler.parallel as parallel
 parallel.compile_ahead = lambda plans, helpers=None: 0   # the kernel's typing alone (test_parallel_compile.py: ahead)
 session = Session(load_model(json.loads(sys.argv[1])))
-functions, linking = {}, {}
+functions, linking, wrappers = {}, {}, {}
 for node in session.nodes.values():
     for cls in node.plan.block_classes():
         for name in cls.functions():
@@ -36,8 +36,11 @@ for node in session.nodes.values():
                 own = library.get_llvm_str()      # empty when loaded from the cache (machine code only)
                 linked = str(library._get_module_for_linking())
                 linking[f"{cls.type}.{name}"] = ["vector.body" in own, "vector.body" in linked]
+                wrappers[f"{cls.type}.{name}"] = [fn.name for fn in library._final_module.functions
+                                                  if fn.name.startswith(("_ZN7cpython", "cfunc."))]
 kernels = [result.library for node in session.nodes.values() for result in node.kernel.function.overloads.values()]
 print(json.dumps({"kernel_cached": session.startup["cached"], "functions": functions, "linking": linking,
+                  "wrappers": wrappers,
                   "kernel_copies": [hasattr(library, "module_before_o3") for library in kernels]}))
 """
 
@@ -87,6 +90,16 @@ def test_kernels_link_block_functions_as_they_were_before_numbas_o3_passes(tmp_p
     cached = probe(graph(["d", "g"]), tmp_path)           # the functions now come from the cache
     assert all(hits >= 1 for hits, _ in cached["functions"].values())
     assert not any(linked for _, linked in cached["linking"].values()), cached["linking"]
+
+
+def test_block_functions_are_compiled_for_kernels_only(tmp_path):
+    """numba builds a block function no entry point from Python or C (its wrappers were a fifth
+    of the functions' compile); calling one from Python says so instead of crashing."""
+    compiled = probe(graph(["g", "d"]), tmp_path)
+    assert compiled["wrappers"] and not any(compiled["wrappers"].values()), compiled["wrappers"]
+    from blocks.signal.gain import Gain
+    with pytest.raises(TypeError, match="Gain.step runs in a node's kernel only"):
+        Gain.step(1.0, 2.0, 3.0)
 
 
 HELPER_PROBE = """
