@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -62,6 +63,30 @@ def test_the_operators_emergency_stop(rehastim2):
     stopped_cleanly(figure)
     assert figure.reason == "Space at the terminal"
     assert run.error is None                          # the run goes on, without stimulation, to its end
+
+
+def test_a_stopped_stimulator_waits_for_its_close_without_spinning(rehastim2):
+    """Latched off while the run goes on, the stimulator's thread (at the control loop's real-time
+    priority) sleeps until the run closes it: spinning, it took a CPU and held the GIL the
+    control loop needs (a live scan's frames started 5 ms late, then overran)."""
+    run = start_live(STIM_LOOP, rehastim2, duration=6.0)
+    assert wait_stimulating(rehastim2)
+    run.context.estop.trip("Space at the terminal")
+    assert run.events.wait_for("stimulation_stopped") is not None
+    thread = next(t for t in threading.enumerate() if t.name == "rehastim2-stimulator")   # the block's
+    before = _cpu_seconds(thread)
+    time.sleep(1.0)
+    used = _cpu_seconds(thread) - before
+    assert run.thread.is_alive(), "the run ended before the stimulator could be watched"
+    run.join()
+    assert run.error is None
+    assert used < 0.1, f"the stopped stimulator's thread used {used:.2f} s of CPU in 1 s"
+
+
+def _cpu_seconds(thread) -> float:
+    """The CPU time a thread of this process has used (Linux: /proc/self/task/TID/stat)."""
+    fields = open(f"/proc/self/task/{thread.native_id}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")     # utime, stime
 
 
 def test_a_device_error_stops_and_is_recorded(rehastim2, tmp_path):

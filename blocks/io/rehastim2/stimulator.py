@@ -202,12 +202,15 @@ class Stimulator:
         try:
             while True:
                 with self._wake:
+                    if self.stopped is not None:      # latched: nothing more to send, until the close
+                        self._wake.wait_for(lambda: self._closing)
+                        return
                     held = self.facts.pending is not None and not self._update_due()
                     wait = min(POLL, max(0.0, self._next_slot - time.monotonic())) if held else POLL
                     self._wake.wait_for(lambda: self._closing or self._update_due()
                                         or self._stop_asked is not None, timeout=wait)
                     closing = self._closing
-                if self.stopped is None:
+                if self.stopped is None:          # (another thread may have stopped it meanwhile)
                     self._cycle()
                 if closing:
                     return
