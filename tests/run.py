@@ -6,7 +6,8 @@ process: those tests run in one pytest-xdist worker per CPU (`-n auto`). The tes
 starts late because compiles hold every CPU fails them. So they run beside the others, in one
 pytest process of their own at the ordinary priority, while the compiling workers run at a lower
 one (nice 10): the scheduler gives the live runs a CPU whenever they need one, the compiles the
-rest. Run one after the other instead, the suite took 1.35-1.37x as long on a 2-core machine.
+rest. Run one after the other instead, the suite took about 1.4 times as long on a 2-core machine
+(551-562 s against 392-408 s from a cold cache).
 
 The compiling phase prints as it goes; the serial one's output follows once it has finished. The
 exit status is pytest's: 0 when both phases passed, else the first failing phase's.

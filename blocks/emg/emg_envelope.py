@@ -9,7 +9,7 @@ from blocks.signal.butterworth import ButterLowpass
 from blocks.signal.moving_window import MovingRms
 from blocks.signal.sos_filter import sos_cascade, sos_state
 
-moving_rms = MovingRms.compiled_function("step").dispatcher      # numba calls a function, not a class attribute
+moving_rms = MovingRms.compiled_function("step").dispatcher     # numba calls the dispatcher itself
 
 
 class EmgEnvelope(Block):
