@@ -1,4 +1,3 @@
-import compileall
 import os
 from pathlib import Path
 
@@ -8,6 +7,7 @@ from blocks.io.rehastim2.device import DeviceOptions
 from blocks.io.rehastim2.emulator import Rehastim2Emulator
 from pipeline.block import registry
 from tests.engine import scratch_blocks
+from tests.run import write_project_bytecode
 
 ROOT = Path(__file__).resolve().parent.parent
 GRAPHS = ROOT / "graphs"
@@ -17,15 +17,10 @@ os.environ.setdefault("REHABFLOW_CACHE_DIR", str(Path.home() / ".cache" / "rehab
 
 
 def pytest_sessionstart(session):
-    """The project's bytecode, written once: the suite starts hundreds of Python processes
-    (nodes, `rehabflow` commands), and where PYTHONDONTWRITEBYTECODE is set (as on the CI
-    machine) nothing writes it, so each compiled the ~170 modules it imports from source
-    again (0.2-0.3 s of CPU per process). Under pytest-xdist only the controller writes it,
-    not every worker again."""
-    if hasattr(session.config, "workerinput"):
-        return
-    for folder in ("pipeline", "blocks", "tests"):
-        compileall.compile_dir(ROOT / folder, quiet=1)
+    """The project's bytecode written at the start (tests.run.write_project_bytecode); under
+    pytest-xdist by the controller only, not every worker again."""
+    if not hasattr(session.config, "workerinput"):
+        write_project_bytecode()
 
 
 @pytest.fixture

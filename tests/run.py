@@ -14,26 +14,39 @@ exit status is pytest's: 0 when both phases passed, else the first failing phase
 """
 from __future__ import annotations
 
+import compileall
 import os
 import subprocess
 import sys
 import tempfile
+from pathlib import Path
 
 #: how much lower than the live runs' the compiling workers' priority is (nice increment)
 COMPILING_NICENESS = 10
 NO_TESTS_COLLECTED = 5         # pytest's exit status when an option selected none of a phase's tests
+ROOT = Path(__file__).resolve().parent.parent
 
 
-def pytest(*args: str) -> list[str]:
+def write_project_bytecode() -> None:
+    """The project's bytecode, written once: the suite starts hundreds of Python processes
+    (nodes, `rehabflow` commands), and where PYTHONDONTWRITEBYTECODE is set (as on the CI
+    machine) nothing writes it, so each compiled the ~170 modules it imports from source
+    again (0.2-0.3 s of CPU per process). Up-to-date files are only checked."""
+    for folder in ("pipeline", "blocks", "tests"):
+        compileall.compile_dir(ROOT / folder, quiet=1)
+
+
+def pytest_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "pytest", "-q", *args]
 
 
 def main(options: list[str]) -> int:
+    write_project_bytecode()           # once, before both phases (each would write it at its start)
     with tempfile.TemporaryFile(mode="w+", encoding="utf-8") as serial_output:
-        serial = subprocess.Popen(pytest("-m", "serial", *options), stdout=serial_output,
+        serial = subprocess.Popen(pytest_command("-m", "serial", *options), stdout=serial_output,
                                   stderr=subprocess.STDOUT)
         try:
-            compiling = subprocess.run(pytest("-n", "auto", "-m", "not serial", *options),
+            compiling = subprocess.run(pytest_command("-n", "auto", "-m", "not serial", *options),
                                        preexec_fn=lambda: os.nice(COMPILING_NICENESS)).returncode
             serial.wait()
         finally:                       # interrupted: the serial phase stops too
