@@ -17,7 +17,7 @@ from ..block.function_cache import library_hash
 if TYPE_CHECKING:
     from .plan import NodePlan
 
-KERNEL_FORMAT = 6   # bump when the generated code's conventions change
+KERNEL_FORMAT = 7   # bump when the generated code's conventions change
 
 
 def generate_source(plan: NodePlan) -> str:
@@ -31,7 +31,7 @@ def generate_source(plan: NodePlan) -> str:
     for cls, alias in types.items():
         lines.append(f"#   {cls.type} {cls.__module__} {cls.source_hash()}")
     lines += ["import numpy as np", "from numba import njit",
-              "from pipeline.compiler.kernel_support import pool_bytes, pool_entry"]
+              "from pipeline.compiler.kernel_support import pool_bytes, pool_entry, read_row, write_rows"]
     for cls, alias in types.items():
         lines.append(f"from {cls.__module__} import {cls.__name__} as {alias}")
         for fn in cls.functions():
@@ -53,9 +53,8 @@ def generate_source(plan: NodePlan) -> str:
     lines.append("        k = k0 + i")
     pieces = []                                # (ratio, statements), in the loop's order
     for port in plan.inputs:
-        pieces.append((port.ratio, _copy(f"{plan.signal_vars[port.signal]}[{{j}}]",
-                                         f"{port.frame_var}[c{port.counter}, {{j}}]", port.width)
-                       + [f"c{port.counter} += 1"]))
+        pieces.append((port.ratio, [f"read_row({plan.signal_vars[port.signal]}, {port.frame_var}, c{port.counter})",
+                                    f"c{port.counter} += 1"]))
     uses_stop = False
     for position, info, fn, arguments in loop_calls(plan):
         uses_stop |= "stop" in info.cls.functions()[fn]
@@ -64,18 +63,19 @@ def generate_source(plan: NodePlan) -> str:
         attribution = [f"current[0] = {position}"] if fn in info.cls.raising_functions() else []
         pieces.append((model.ratio(info.name), attribution + [call]))
 
-    def row_out(port, counter: str) -> list[str]:       # the sample into row `counter` of its frame
-        return _copy(f"{port.frame_var}[{counter}, {{j}}]", f"{plan.signal_vars[port.signal]}[{{j}}]", port.width)
+    def rows_out(ports, counter: str) -> str:       # their samples into row `counter` of their frames
+        frames = _expression(tuple(port.frame_var for port in ports))
+        signals = _expression(tuple(plan.signal_vars[port.signal] for port in ports))
+        return f"write_rows({frames}, {counter}, {signals})"
 
     for port in plan.outputs:
         if not port.batched:
-            pieces.append((port.ratio, row_out(port, f"c{port.counter}") + [f"c{port.counter} += 1"]))
+            pieces.append((port.ratio, [rows_out([port], f"c{port.counter}"), f"c{port.counter} += 1"]))
     for ratio, batch in batches.items():
         c = f"c{batch[0].counter}"
-        rows = [line for port in batch for line in row_out(port, c)]
         # never past the end, even if a caller forgets to drain the batches
-        pieces.append((ratio, [f"if {c} < {batch[0].frame_var}.shape[0]:"]
-                       + ["    " + line for line in rows + [f"{c} += 1"]]))
+        pieces.append((ratio, [f"if {c} < {batch[0].frame_var}.shape[0]:",
+                               f"    {rows_out(batch, c)}", f"    {c} += 1"]))
     plan.uses_stop = uses_stop
     body = _ticks(pieces)
     if uses_stop:
@@ -112,14 +112,6 @@ def _ticks(pieces: list[tuple]) -> list[str]:
         statements = [line for _, piece in group for line in piece]
         lines += statements if ratio == 1 else [f"if tick{ratio}:"] + ["    " + s for s in statements]
     return lines
-
-
-def _copy(dst: str, src: str, width: int) -> list[str]:
-    """dst = src over a signal's width ({j}: the element): one statement for a scalar signal,
-    whose `for j in range(1)` loop cost numba and LLVM several blocks each."""
-    if width == 1:
-        return [f"{dst.format(j=0)} = {src.format(j=0)}"]
-    return [f"for j in range({width}):", f"    {dst.format(j='j')} = {src.format(j='j')}"]
 
 
 def loop_calls(plan: NodePlan) -> list[tuple]:

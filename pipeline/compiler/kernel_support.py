@@ -14,6 +14,13 @@ compile.
 `pool_bytes(block, offset, count, dtype)` is the same kind of view, 1-D, of `count` elements
 of `dtype` at byte `offset` of a uint8 block: the pools share one block, so the kernel takes
 one array argument instead of four.
+
+`write_rows(frames, row, signals)` copies each signal's sample into row `row` of its frame, and
+`read_row(signal, frame, row)` one input frame's row into its signal: the kernel's copies
+between signals and frames, as the elements' bytes. Written as indexing (`y[c, j] = s[j]`), a
+kernel with every signal tapped had two getitem/setitem statements per signal and sample, and
+typing and lowering those (each indexing tries numba's overloads, and lowers its index checks)
+took about as long as the rest of a small kernel's compile.
 """
 from numba.core import cgutils, types
 from numba.extending import intrinsic
@@ -105,3 +112,66 @@ def _array_value(context, builder, array_type, data, dims, strides, itemsize):
     for name, field in fields.items():
         value = builder.insert_value(value, field, model.get_field_position(name))
     return value
+
+
+@intrinsic
+def write_rows(typingctx, frames, row, signals):
+    """Row `row` of each frame (2-D, C-contiguous) := its signal's sample (1-D, of the frame's
+    width and dtype); the frames and the signals are tuples, paired in order."""
+    if not (isinstance(frames, types.BaseTuple) and isinstance(signals, types.BaseTuple)
+            and len(frames) == len(signals) and isinstance(row, types.Integer)
+            and all(_is_frame(f) and _is_signal(s, f) for f, s in zip(frames, signals))):
+        return None
+
+    def codegen(context, builder, sig, args):
+        row = context.cast(builder, args[1], sig.args[1], types.intp)
+        frames = cgutils.unpack_tuple(builder, args[0], len(sig.args[0]))
+        signals = cgutils.unpack_tuple(builder, args[2], len(sig.args[2]))
+        for frame_type, frame, signal_type, signal in zip(sig.args[0], frames, sig.args[2], signals):
+            width = _dim(context, builder, frame_type, frame, 1)
+            _copy_elements(builder, _row(context, builder, frame_type, frame, row, width),
+                           _field(context, builder, signal_type, signal, "data"), width)
+        return context.get_dummy_value()
+
+    return types.none(frames, row, signals), codegen
+
+
+@intrinsic
+def read_row(typingctx, signal, frame, row):
+    """signal (1-D, of the frame's width and dtype) := row `row` of the frame (2-D, C-contiguous)."""
+    if not (_is_frame(frame) and _is_signal(signal, frame) and isinstance(row, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        signal, frame, row = args
+        row = context.cast(builder, row, sig.args[2], types.intp)
+        width = _dim(context, builder, sig.args[1], frame, 1)
+        _copy_elements(builder, _field(context, builder, sig.args[0], signal, "data"),
+                       _row(context, builder, sig.args[1], frame, row, width), width)
+        return context.get_dummy_value()
+
+    return types.none(signal, frame, row), codegen
+
+
+def _is_frame(t) -> bool:
+    return isinstance(t, types.Array) and t.ndim == 2 and t.layout == "C"
+
+
+def _is_signal(t, frame) -> bool:
+    return isinstance(t, types.Array) and t.ndim == 1 and t.layout == "C" and t.dtype == frame.dtype
+
+
+def _dim(context, builder, array_type, value, d):
+    return builder.extract_value(_field(context, builder, array_type, value, "shape"), d)
+
+
+def _row(context, builder, frame_type, frame, row, width):
+    """Pointer to the first element of row `row` of a C-contiguous 2-D frame `width` wide."""
+    return builder.gep(_field(context, builder, frame_type, frame, "data"), [builder.mul(row, width)])
+
+
+def _copy_elements(builder, dst, src, count):
+    """dst[j] = src[j] for j < count, element by element in the arrays' data type (a bool's byte
+    as it is): the widths are constants once the views are built, so LLVM unrolls it."""
+    with cgutils.for_range(builder, count) as loop:
+        builder.store(builder.load(builder.gep(src, [loop.index])), builder.gep(dst, [loop.index]))
