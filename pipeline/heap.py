@@ -10,6 +10,14 @@ that late, whatever its priority, and an emulated device stopped answering for a
 So a live run freezes (gc.freeze) every object that exists when it starts, after collecting them
 once: its collections go over what the run itself allocates, which is young and few, and the
 frozen objects return to the collector when it ends.
+
+Compiling pauses the collector too (`collector_paused`), for time rather than for latency: numba
+allocates hundreds of thousands of objects that live until its compile ends, so they survive the
+young collections and bring on full ones, each over the whole process. Compiling the main job's
+kernel with every signal tapped, 6 full collections took 0.46 s of the compile's 0.61 s of
+collecting; in a process that has loaded many graphs (a pytest worker) each takes far longer.
+What a compile leaves behind is little: its peak memory grew 4 MB (296 MB against 292 MB)
+with the collector paused throughout.
 """
 from __future__ import annotations
 
@@ -19,6 +27,19 @@ from contextlib import contextmanager
 
 _frozen_runs = 0                 # the runs of this process inside frozen_heap now
 _frozen_lock = threading.Lock()
+
+
+@contextmanager
+def collector_paused():
+    """No cyclic garbage collection inside (numba compiling; see above), then as it was before:
+    still paused if it was (by the caller, or by another thread compiling meanwhile)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 @contextmanager

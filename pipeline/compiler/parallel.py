@@ -27,6 +27,7 @@ from numba.core import types
 
 from ..block.compiled import code_size
 from ..block.function_cache import in_cache, use_library_cache
+from ..heap import collector_paused
 from ..paths import cache_dir
 from ..registry import load_library
 from ..signals import die_with_parent
@@ -81,9 +82,10 @@ def load_kernels(plans, helpers: int | None = None) -> list:
     include that."""
     plans = list(plans)
     start = time.perf_counter()
-    compile_ahead(plans, helpers)
-    ahead = time.perf_counter() - start
-    kernels = [load_kernel(plan.source, plan.block_classes()) for plan in plans]
+    with collector_paused():
+        compile_ahead(plans, helpers)
+        ahead = time.perf_counter() - start
+        kernels = [load_kernel(plan.source, plan.block_classes()) for plan in plans]
     if kernels:
         kernels[0].seconds += ahead
     return kernels
@@ -176,7 +178,8 @@ def _start_helper(claims: str) -> subprocess.Popen:
 def _helper(claims: str, parent: int) -> None:
     """A helper process: the tasks are in the claims folder's TASKS file."""
     die_with_parent(parent)
-    compile_claimed(pickle.loads((Path(claims) / TASKS).read_bytes()), Path(claims), load_library())
+    with collector_paused():
+        compile_claimed(pickle.loads((Path(claims) / TASKS).read_bytes()), Path(claims), load_library())
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 the argument types foreseen from the layout are those the kernel's typing asks for, so a
 kernel compiled after them compiles no block function itself; helper processes compile their
 share into the cache; and no result changes whoever compiled what."""
+import gc
 import json
 import os
 import pickle
@@ -119,3 +120,46 @@ def test_a_helper_given_nothing_to_do_leaves_at_once(tmp_path):
     done = subprocess.run([sys.executable, "-m", "pipeline.compiler.parallel", str(tmp_path), str(os.getpid())],
                           cwd=ROOT, capture_output=True, timeout=60)
     assert done.returncode == 0, done.stderr.decode()
+
+
+def test_kernels_compile_with_the_garbage_collector_paused(tmp_path, monkeypatch):
+    """numba's objects live until its compile ends, so they bring on full collections over the
+    whole process (pipeline/heap.py): no collection runs while a kernel and its block functions
+    compile, and the collector is as it was before afterwards."""
+    from pipeline.heap import collector_paused
+    from pipeline.runtime import Session
+    from pipeline.validation import load_model
+    monkeypatch.setenv("REHABFLOW_CACHE_DIR", str(tmp_path))         # nothing cached: it compiles
+    compiling, collections = [False], []
+
+    def note(phase, info):
+        if phase == "start" and compiling[0]:
+            collections.append(info["generation"])
+    real_load_kernel = parallel.load_kernel
+
+    def load_kernel(*args, **kwargs):
+        compiling[0] = True
+        try:
+            return real_load_kernel(*args, **kwargs)
+        finally:
+            compiling[0] = False
+    monkeypatch.setattr(parallel, "load_kernel", load_kernel)
+    model = load_model({"graph": "paused", "rate": 1000, "frame": 10,
+                        "blocks": {"wave": {"type": "sine_wave", "frequency": 3.0},
+                                   "twice": {"type": "gain", "gain": 2.0}},
+                        "wires": ["wave -> twice"]})
+    gc.callbacks.append(note)
+    try:
+        session = Session(model, taps=[])
+    finally:
+        gc.callbacks.remove(note)
+    assert session.startup["cached"] is False
+    assert collections == []
+    assert gc.isenabled()
+    gc.disable()                     # paused by its caller, it stays paused
+    try:
+        with collector_paused():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
