@@ -83,6 +83,23 @@ class FrameRun(NamedTuple):
                      self.data[i * self.rows:(i + 1) * self.rows], self.flags[i])
 
 
+class Arrived(NamedTuple):
+    """A frame a node's input received (EntryCheck.arrived): its header's fields, and the message,
+    whose samples follow the header. Copied from there as bytes into the kernel's input frame:
+    a numpy view per frame and the copy through it took a third of the consumer's side of a live
+    hop (their code runs on a cold cache, right after the wake-up)."""
+
+    seq: int
+    first: int
+    count: int
+    flags: int
+    payload: bytes
+
+    def last_row(self, dtype: np.dtype, width: int) -> np.ndarray:
+        """Its last sample (a copy)."""
+        return np.frombuffer(self.payload, dtype, width, HEADER_SIZE + (self.count - 1) * width * dtype.itemsize).copy()
+
+
 class EntryCheck:
     """The check of a collected signal's frames inside tap bundles, made once per input: an
     even run of frames is checked in one pass and its samples read as one array (`run`); a
@@ -99,15 +116,36 @@ class EntryCheck:
 
     def frame(self, buffer, offset: int, length: int, attachment, rejections) -> Frame | None:
         """The frame at buffer[offset:offset + length], or None (rejected)."""
+        header = self._fitting_header(buffer, offset, length, attachment)
+        if header is None:
+            return checked_frame(self.plan, self.inp, memoryview(buffer)[offset:offset + length], attachment,
+                                 rejections)
+        flags, seq, first, count, width, rate = header
+        data = np.frombuffer(buffer, self.inp.dtype, count * width, offset + HEADER_SIZE).reshape(count, width)
+        return Frame(seq, first, rate, data, flags)
+
+    def arrived(self, payload: bytes, attachment, rejections) -> "Arrived | None":
+        """The frame in a message as a node's input takes it (Arrived: its samples left in the
+        message until they are copied into the kernel's frame), or None (rejected)."""
+        header = self._fitting_header(payload, 0, len(payload), attachment)
+        if header is not None:
+            flags, seq, first, count, _, _ = header
+            return Arrived(seq, first, count, flags, payload)
+        frame = checked_frame(self.plan, self.inp, payload, attachment, rejections)
+        return None if frame is None else Arrived(frame.seq, frame.first, frame.count, frame.flags, payload)
+
+    def _fitting_header(self, buffer, offset: int, length: int, attachment) -> tuple | None:
+        """(flags, seq, first, count, width, rate) of the frame at buffer[offset:offset + length]
+        if its header is exactly what the window after the last received needs, else None."""
+        if length < HEADER_SIZE:
+            return None
         inp = self.inp
-        if length >= HEADER_SIZE:
-            magic, version, flags, seq, first, count, width, rate, code = HEADER.unpack_from(buffer, offset)
-            if (magic, version, width, rate, code) == self.expected and inp.last_seq < seq < len(self.plan.windows) \
-                    and (first, count) == self._window_rows(seq) \
-                    and length == HEADER_SIZE + count * self.itemsize and attachment == inp.attachment:
-                data = np.frombuffer(buffer, inp.dtype, count * width, offset + HEADER_SIZE).reshape(count, width)
-                return Frame(seq, first, rate, data, flags)
-        return checked_frame(self.plan, inp, memoryview(buffer)[offset:offset + length], attachment, rejections)
+        magic, version, flags, seq, first, count, width, rate, code = HEADER.unpack_from(buffer, offset)
+        if (magic, version, width, rate, code) == self.expected and inp.last_seq < seq < len(self.plan.windows) \
+                and (first, count) == self._window_rows(seq) \
+                and length == HEADER_SIZE + count * self.itemsize and attachment == inp.attachment:
+            return flags, seq, first, count, width, rate
+        return None
 
     def run(self, buffer, spans: list, attachment) -> "FrameRun | None":
         """The frames at `spans` (offset, length) taken at once when they are an even run: one

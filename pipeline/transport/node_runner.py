@@ -57,7 +57,7 @@ import zenoh
 from ..compiler import plan_node
 from ..compiler.parallel import helpers_available, load_kernels
 from ..errors import UserError
-from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, encode, signal_key
+from ..frames import FLAG_GAP, FLAG_HELD, FLAG_LAST, FLAG_NAN, FLAG_ZEROS, HEADER_SIZE, encode, signal_key
 from ..heap import frozen_heap
 from ..block import RunContext
 from ..runtime import Node, RunFailure, ticks
@@ -65,7 +65,7 @@ from ..runtime.lab import LabModel
 from ..runtime.pacing import Overrun, pacing_priority
 from . import keys
 from .bundle import bundle_key, encode_bundle, entry_prefix
-from .checks import checked_frame
+from .checks import EntryCheck
 from .control import Stop
 from .event_loop import Tag
 from .membership import MemberState, Refused
@@ -137,6 +137,7 @@ class NodeRunner(Participant):
         self._bundle_first: int | None = None     # the first window of the bundle held, if any
         self._bundle_windows = 1          # windows a bundle holds at most (_ask_for_taps)
         self.timing: NodeTiming | None = None     # a live run's frame timing (declare())
+        self._window_rows: dict = {}      # (window, ratio) -> its rows, for the inputs' checks (EntryCheck)
 
     # ---------------------------------------------------------------------- set-up
     def build(self) -> None:
@@ -155,6 +156,7 @@ class NodeRunner(Participant):
             inp = InputPort(port, index, f"{sig[0]}.{sig[1]}", producer, model.signal_rate(sig),
                             np.dtype(port.dtype), keys.attachment(session_id, producer),
                             target=node.input_frame(port))
+            inp.check = EntryCheck(plan, inp, self._window_rows)
             self.inputs.append(inp)
             inp.channel = self.add_channel(
                 signal_key(session_id, *sig),
@@ -471,7 +473,7 @@ class NodeRunner(Participant):
     # ------------------------------------------------------------------- inputs
     def _on_frame(self, index: int, payload: bytes, attachment: bytes | None) -> None:
         inp = self.inputs[index]
-        frame = checked_frame(self.plan, inp, payload, attachment, self.rejections)
+        frame = inp.check.arrived(payload, attachment, self.rejections)
         if frame is None:
             return
         seq = frame.seq
@@ -487,7 +489,7 @@ class NodeRunner(Participant):
         inp.last_seq = seq
         self.counters.frames_in += 1
         if frame.count:
-            inp.last_row = frame.data[-1]
+            inp.last_frame = frame
         if seq < self.control.completed:      # live: its window was computed without it
             if frame.count:
                 self.counters.late += 1
@@ -515,13 +517,15 @@ class NodeRunner(Participant):
             frame = inp.frames.pop(window, None)
             if frame is not None and frame.count >= rows:
                 if rows:
-                    inp.target[:rows] = frame.data[:rows]
+                    size = rows * inp.row_bytes
+                    inp.target_bytes[:size] = memoryview(frame.payload)[HEADER_SIZE:HEADER_SIZE + size]
                 flags |= frame.flags & CARRIED_FLAGS
             elif rows:
                 flags |= self._substitute(inp, inp.target, rows, window)
             if inp.gap:
                 flags |= FLAG_GAP
                 inp.gap = False
+        self._window_rows.clear()          # (the windows of frames queued ahead are worked out again)
         return flags
 
     def _ready(self, window: int, start: int) -> bool:
@@ -550,8 +554,8 @@ class NodeRunner(Participant):
         """Live: an input frame missing at its deadline, replaced by the declared policy."""
         policy = self.plan.live.missing
         counters = self.counters
-        if policy == "hold" and inp.last_row is not None:
-            target[:rows] = inp.last_row
+        if policy == "hold" and inp.last_frame is not None:
+            target[:rows] = inp.last_frame.last_row(inp.dtype, inp.port.width)
             counters.held += 1
             flag = FLAG_HELD
         else:

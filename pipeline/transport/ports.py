@@ -20,7 +20,13 @@ class InputPort:
     attachment: bytes         # what its producer's frames carry
     frames: dict = field(default_factory=dict)   # seq -> Frame, until its window is computed
     last_seq: int = -1        # highest sequence number received
-    last_row: np.ndarray | None = None           # the last sample received (hold policy)
+    last_frame: object = None                    # the last frame received with samples (hold policy: its last row)
+    check: object = None                         # checks.EntryCheck of its frames
+
+    def __post_init__(self):
+        # the kernel's input frame as bytes, and a sample's: received samples are copied in as bytes
+        self.target_bytes = memoryview(self.target).cast("B") if self.target is not None else None
+        self.row_bytes = self.port.width * self.dtype.itemsize
     gap: bool = False         # a gap seen since the last window computed
     target: np.ndarray | None = None             # the kernel's input frame (a view)
     channel: object = None                       # event_loop.Channel
