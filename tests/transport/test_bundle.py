@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from pipeline.frames import FLAG_LAST, decode, encode
+from pipeline.frames import FLAG_LAST, HEADER_SIZE, decode, encode
 from pipeline.transport.bundle import BundleError, decode_bundle, encode_bundle, entry_prefix
 
 CHAIN = "tests/transport/graphs/chain3.yaml"
@@ -92,12 +92,35 @@ def test_a_frame_as_its_window_needs_is_taken_without_a_copy(collected):
     ("samples of another window", {"first": 0}, "that window holds"),
     ("a window past the run", {"seq": 10_000}, "the run has"),
 ])
-def test_any_other_frame_is_rejected_with_the_full_checks_reason(collected, what, change, reason):
+@pytest.mark.parametrize("taker", ["collector", "node"])
+def test_any_other_frame_is_rejected_with_the_full_checks_reason(collected, what, change, reason, taker):
     plan, inp, entry, rejections, said = collected
     message = window_frame(plan, inp, 3, **change)
     attachment = b"rf1 bundles intruder" if what == "another producer" else inp.attachment
-    assert entry.frame(message, 0, len(message), attachment, rejections) is None
+    if taker == "collector":
+        assert entry.frame(message, 0, len(message), attachment, rejections) is None
+    else:
+        assert entry.arrived(message, attachment, rejections) is None
     assert rejections.count == 1 and reason in said[0]
+
+
+def test_a_node_takes_a_frame_with_its_samples_left_in_the_message(collected):
+    """A node's input (EntryCheck.arrived) copies the samples as bytes from the message, after
+    the header; a shortened last frame goes through the full check and is taken the same way."""
+    plan, inp, entry, rejections, said = collected
+    message = window_frame(plan, inp, 3)
+    arrived = entry.arrived(message, inp.attachment, rejections)
+    expected = decode(message)
+    assert (arrived.seq, arrived.first, arrived.count, arrived.flags) == (3, expected.first, expected.count, 0)
+    samples = np.frombuffer(arrived.payload, inp.dtype, offset=HEADER_SIZE).reshape(arrived.count, -1)
+    assert np.array_equal(samples, expected.data)
+    assert np.array_equal(arrived.last_row(inp.dtype, inp.port.width), expected.data[-1])
+    inp.last_seq = 5
+    last = window_frame(plan, inp, 6, flags=FLAG_LAST, rows=3)
+    arrived = entry.arrived(last, inp.attachment, rejections)
+    assert arrived.count == 3 and arrived.flags & FLAG_LAST
+    assert np.array_equal(arrived.last_row(inp.dtype, inp.port.width), decode(last).data[-1])
+    assert said == []
 
 
 def test_an_old_window_is_rejected_and_a_shortened_last_frame_taken(collected):
