@@ -86,8 +86,8 @@ class FrameRun(NamedTuple):
 class Arrived(NamedTuple):
     """A frame a node's input received (EntryCheck.arrived): its header's fields, and the message,
     whose samples follow the header. Copied from there as bytes into the kernel's input frame:
-    a numpy view per frame and the copy through it took a third of the consumer's side of a live
-    hop (their code runs on a cold cache, right after the wake-up)."""
+    a numpy view per frame and the copy through it took a fifth of the consumer's side of a live
+    hop (that code runs on a cold cache, right after the wake-up)."""
 
     seq: int
     first: int

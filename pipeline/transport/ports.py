@@ -18,7 +18,7 @@ class InputPort:
     rate: float
     dtype: np.dtype
     attachment: bytes         # what its producer's frames carry
-    frames: dict = field(default_factory=dict)   # seq -> Frame, until its window is computed
+    frames: dict = field(default_factory=dict)   # seq -> checks.Arrived, until its window is computed
     last_seq: int = -1        # highest sequence number received
     last_frame: object = None                    # the last frame received with samples (hold policy: its last row)
     check: object = None                         # checks.EntryCheck of its frames
