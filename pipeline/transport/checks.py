@@ -95,9 +95,10 @@ class Arrived(NamedTuple):
     flags: int
     payload: bytes
 
-    def last_row(self, dtype: np.dtype, width: int) -> np.ndarray:
-        """Its last sample (a copy)."""
-        return np.frombuffer(self.payload, dtype, width, HEADER_SIZE + (self.count - 1) * width * dtype.itemsize).copy()
+    def last_row(self, inp) -> np.ndarray:
+        """Its last sample (a copy), as input `inp` receives it."""
+        return np.frombuffer(self.payload, inp.dtype, inp.port.width,
+                             HEADER_SIZE + (self.count - 1) * inp.row_bytes).copy()
 
 
 class EntryCheck:
@@ -112,7 +113,6 @@ class EntryCheck:
         inputs (the window_rows of a window, worked out once for all its signals)."""
         self.plan, self.inp, self.rows = plan, inp, rows
         self.expected = (MAGIC, FORMAT_VERSION, inp.port.width, float(inp.rate), code_of(inp.dtype))
-        self.itemsize = inp.dtype.itemsize * inp.port.width
 
     def frame(self, buffer, offset: int, length: int, attachment, rejections) -> Frame | None:
         """The frame at buffer[offset:offset + length], or None (rejected)."""
@@ -143,7 +143,7 @@ class EntryCheck:
         magic, version, flags, seq, first, count, width, rate, code = HEADER.unpack_from(buffer, offset)
         if (magic, version, width, rate, code) == self.expected and inp.last_seq < seq < len(self.plan.windows) \
                 and (first, count) == self._window_rows(seq) \
-                and length == HEADER_SIZE + count * self.itemsize and attachment == inp.attachment:
+                and length == HEADER_SIZE + count * inp.row_bytes and attachment == inp.attachment:
             return flags, seq, first, count, width, rate
         return None
 
@@ -154,7 +154,7 @@ class EntryCheck:
         own (`frame`), which names what is wrong."""
         inp, count = self.inp, len(spans)
         offset, length = spans[0]
-        rows, rest = divmod(length - HEADER_SIZE, self.itemsize)
+        rows, rest = divmod(length - HEADER_SIZE, inp.row_bytes)
         if count < 2 or rows <= 0 or rest or attachment != inp.attachment:
             return None
         seq, expected, unpack = inp.last_seq + 1, self.expected, HEADER.unpack_from

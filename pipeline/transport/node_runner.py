@@ -555,7 +555,7 @@ class NodeRunner(Participant):
         policy = self.plan.live.missing
         counters = self.counters
         if policy == "hold" and inp.last_frame is not None:
-            target[:rows] = inp.last_frame.last_row(inp.dtype, inp.port.width)
+            target[:rows] = inp.last_frame.last_row(inp)
             counters.held += 1
             flag = FLAG_HELD
         else:

@@ -22,14 +22,15 @@ class InputPort:
     last_seq: int = -1        # highest sequence number received
     last_frame: object = None                    # the last frame received with samples (hold policy: its last row)
     check: object = None                         # checks.EntryCheck of its frames
-
-    def __post_init__(self):
-        # the kernel's input frame as bytes, and a sample's: received samples are copied in as bytes
-        self.target_bytes = memoryview(self.target).cast("B") if self.target is not None else None
-        self.row_bytes = self.port.width * self.dtype.itemsize
     gap: bool = False         # a gap seen since the last window computed
     target: np.ndarray | None = None             # the kernel's input frame (a view)
     channel: object = None                       # event_loop.Channel
+
+    def __post_init__(self):
+        # the kernel's input frame as bytes, and a sample's size: received samples are copied in as
+        # bytes, and a frame's size is checked against its rows
+        self.target_bytes = memoryview(self.target).cast("B") if self.target is not None else None
+        self.row_bytes = self.port.width * self.dtype.itemsize
 
     @property
     def ratio(self) -> int:

@@ -114,12 +114,12 @@ def test_a_node_takes_a_frame_with_its_samples_left_in_the_message(collected):
     assert (arrived.seq, arrived.first, arrived.count, arrived.flags) == (3, expected.first, expected.count, 0)
     samples = np.frombuffer(arrived.payload, inp.dtype, offset=HEADER_SIZE).reshape(arrived.count, -1)
     assert np.array_equal(samples, expected.data)
-    assert np.array_equal(arrived.last_row(inp.dtype, inp.port.width), expected.data[-1])
+    assert np.array_equal(arrived.last_row(inp), expected.data[-1])
     inp.last_seq = 5
     last = window_frame(plan, inp, 6, flags=FLAG_LAST, rows=3)
     arrived = entry.arrived(last, inp.attachment, rejections)
     assert arrived.count == 3 and arrived.flags & FLAG_LAST
-    assert np.array_equal(arrived.last_row(inp.dtype, inp.port.width), decode(last).data[-1])
+    assert np.array_equal(arrived.last_row(inp), decode(last).data[-1])
     assert said == []
 
 
