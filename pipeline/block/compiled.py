@@ -40,6 +40,7 @@ import inspect
 import textwrap
 
 from numba import njit
+from numba.core.compiler import Compiler
 
 from . import inlining
 from .function_cache import use_library_cache
@@ -58,6 +59,17 @@ SPECIAL_ARGS = ("k", "stop")
 NUMBA_OPTIONS = {"error_model": "numpy", "nogil": True}
 
 
+class _KernelOnlyCompiler(Compiler):
+    """numba's compiler, the library it fills made for linking only (inlining.py): a block
+    function is only ever linked into kernels, so nothing would run its own machine code."""
+
+    def compile_extra(self, func):
+        if self.state.library is None:
+            self.state.library = inlining.linked_only_library(self.state.targetctx.codegen(),
+                                                              func.__qualname__)
+        return super().compile_extra(func)
+
+
 class Compiled:
     """A block function marked `@compiled`: the Python function, its argument names, and the
     numba dispatcher the kernels call."""
@@ -66,7 +78,7 @@ class Compiled:
         self.python = getattr(fn, "py_func", fn)
         self.args = tuple(inspect.signature(self.python).parameters)
         self.dispatcher = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True,
-                               **NUMBA_OPTIONS)(self.python)
+                               pipeline_class=_KernelOnlyCompiler, **NUMBA_OPTIONS)(self.python)
         self.name = self.python.__name__
         self._can_raise: bool | None = None
 

@@ -9,11 +9,19 @@ same functions inlined by numba itself (5.2 against 5.8 M samples/s).
 
 `install()` makes every numba library but a kernel keep a copy of its module as it was before
 those passes, and hand that copy to whatever links it (and to numba's on-disk cache, which
-stores the module for linking beside the machine code). Its own machine code is still the
-optimised one. A kernel is never linked into anything, so it keeps no copy (its cache entry
-stays small). This replaces two methods of numba's CPU code library, an internal API:
+stores the module for linking beside the machine code). A kernel is never linked into anything,
+so it keeps no copy (its cache entry stays small).
+
+A block function's own machine code is never run: numba builds it no entry point (compiled.py),
+and the kernels link its module. So its library is made for linking only (`linked_only_library`):
+its module is kept, unoptimised, for linking, and numba's O3 passes and machine code are spent on
+its environment's global alone, which numba fills in when it compiles or loads the function.
+Those passes and that machine code were 43% of the block functions' compile (4.5 of 10.5 s for
+the main job's 36, in one process).
+
+This replaces two methods of numba's CPU code library, an internal API:
 tests/engine/test_block_cache.py checks the kernels are built this way; if a numba release
-renames them, nothing is replaced and the kernels are only slower.
+renames them, nothing is replaced and the kernels are only slower to compile and run.
 """
 from __future__ import annotations
 
@@ -34,10 +42,33 @@ def is_kernel(library) -> bool:
                if not fn.is_declaration and fn.linkage == external)
 
 
+def linked_only_library(codegen_, name: str):
+    """A numba library whose functions are only ever linked into others (a block function's)."""
+    library = codegen_.create_library(name)
+    library.enable_object_caching()          # as numba's lowering does, for its on-disk cache
+    library.linked_only = True
+    return library
+
+
 def _optimize_final_module(self):
     if not is_kernel(self):
         self.module_before_o3 = self._final_module.clone()
+    if getattr(self, "linked_only", False):
+        self._final_module = _environments_only(self._final_module)
+        return
     _numba_optimize_final_module(self)
+
+
+#: numba's mangled name of a function's environment (funcdesc.env_name: the NumbaEnv namespace)
+ENV_PREFIX = "_ZN08NumbaEnv"
+
+
+def _environments_only(module):
+    """The module's environment globals alone: what numba's set_env looks up in the machine code
+    (at compile and at cache load), and nothing else to optimise or to generate code for."""
+    lines = [f'target triple = "{module.triple}"', f'target datalayout = "{module.data_layout}"']
+    lines += [str(gv) for gv in module.global_variables if gv.name.startswith(ENV_PREFIX)]
+    return codegen.ll.parse_assembly("\n".join(lines))
 
 
 def _get_module_for_linking(self):

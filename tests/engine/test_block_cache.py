@@ -33,9 +33,16 @@ for node in session.nodes.values():
             functions[f"{cls.type}.{name}"] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
             for result in dispatcher.overloads.values():
                 library = result.library
-                own = library.get_llvm_str()      # empty when loaded from the cache (machine code only)
-                linked = str(library._get_module_for_linking())
-                linking[f"{cls.type}.{name}"] = ["vector.body" in own, "vector.body" in linked]
+                own = [fn.name for fn in library._final_module.functions if not fn.is_declaration]
+                linked = library._get_module_for_linking()
+                optimised = linked.clone()                # as numba's O3 passes would have left it
+                for fn in optimised.functions:
+                    if not fn.is_declaration:
+                        fn.linkage = "external"           # kept: nothing in the module calls them
+                passes, builder = library.codegen._module_pass_manager()
+                passes.run(optimised, builder)
+                linking[f"{cls.type}.{name}"] = {"own": own, "linked": "vector.body" in str(linked),
+                                                 "optimised": "vector.body" in str(optimised)}
                 wrappers[f"{cls.type}.{name}"] = [fn.name for fn in library._final_module.functions
                                                   if fn.name.startswith(("_ZN7cpython", "cfunc."))]
 kernels = [result.library for node in session.nodes.values() for result in node.kernel.function.overloads.values()]
@@ -81,15 +88,18 @@ def test_an_edit_of_the_block_library_compiles_the_functions_again(tmp_path):
 
 def test_kernels_link_block_functions_as_they_were_before_numbas_o3_passes(tmp_path):
     """Optimised alone, a block function's loops are vectorised for any width; the kernel must
-    get the function before that, to optimise it once with the widths it knows."""
+    get the function before that, to optimise it once with the widths it knows. And nothing is
+    optimised or turned into machine code for the function alone: no one would run it."""
     compiled = probe(graph(["g", "d"]), tmp_path)
-    vectorised_alone = [name for name, (own, _) in compiled["linking"].items() if own]
-    assert vectorised_alone, compiled["linking"]          # the check below could not fail without one
-    assert not any(linked for _, linked in compiled["linking"].values()), compiled["linking"]
+    linking = compiled["linking"]
+    vectorised_by_o3 = [name for name, seen in linking.items() if seen["optimised"]]
+    assert vectorised_by_o3, linking                  # the check below could not fail without one
+    assert not any(seen["linked"] for seen in linking.values()), linking
+    assert all(seen["own"] == [] for seen in linking.values()), linking     # no code of its own
     assert compiled["kernel_copies"] == [False]           # a kernel is linked into nothing: no copy kept
     cached = probe(graph(["d", "g"]), tmp_path)           # the functions now come from the cache
     assert all(hits >= 1 for hits, _ in cached["functions"].values())
-    assert not any(linked for _, linked in cached["linking"].values()), cached["linking"]
+    assert not any(seen["linked"] for seen in cached["linking"].values()), cached["linking"]
 
 
 def test_block_functions_are_compiled_for_kernels_only(tmp_path):
