@@ -1,8 +1,9 @@
 """The alarm clock of a member's event loop: rings it awake at a given time.
 
-While a member waits for a frame it sleeps in a zenoh channel's recv(), which has no timeout;
-the alarm rings that channel when the wait's deadline (or the next timer) comes. One thread
-serves every wait of the member: starting a thread per wait would cost more than the wait.
+While a member waits for a frame it sleeps in a zenoh channel's recv(), which has no timeout,
+and otherwise in its inbox's get(), given none (event_loop.py says why); the alarm wakes it
+from either when the wait's deadline (or the next timer) comes. One thread serves every wait of
+the member: starting a thread per wait would cost more than the wait.
 """
 from __future__ import annotations
 

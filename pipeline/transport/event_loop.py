@@ -8,6 +8,13 @@ Frames for a node's inputs take another way: they queue in zenoh channels (no Py
 thread, one wake-up less per frame), and the member takes them out itself, sleeping in one
 channel's recv() while it waits for that input. A service message, or the alarm at the wait's
 deadline, rings that channel (a session-local empty message) to wake it.
+
+Otherwise it sleeps on the inbox, in a get() without a timeout, and the alarm puts a bell into
+the inbox at the deadline. CPython's own timeout cannot be trusted there: SimpleQueue.get(timeout=t)
+(Modules/_queuemodule.c) takes its lock at once when the queue is empty and unlocked, then
+recomputes the time left, and if the thread was preempted past the deadline in between, waits on
+with a negative time, which means forever. Under load that froze a launcher for 290 s in a wait
+of 0.46 ms (tests/transport/test_equivalence.py, a 3-node loop, three pytest workers on 2 CPUs).
 """
 from __future__ import annotations
 
@@ -21,6 +28,10 @@ from .alarm import Alarm
 
 IDLE_FLUSH = 0.002       # s: blocked this long, a member calls its idle hook (publishes its progress)
 LONGEST_SLEEP = 0.1      # s: a wait wakes at least this often (to check its deadline and timers)
+
+
+#: what the alarm puts into the inbox to end a sleep there (nothing to handle)
+BELL = ("bell",)
 
 
 class Tag(Enum):
@@ -59,8 +70,9 @@ class EventLoop:
         self._handle = handle
         self._on_idle = on_idle
         self._sleeping_in: Channel | None = None    # the channel it sleeps in now (ring it to wake it)
+        self._sleeping_on_inbox = False
         self._rung = False
-        self._alarm = Alarm(self.ring, name)
+        self._alarm = Alarm(self._alarm_rings, name)
         self._timers: list = []                     # heap of (monotonic due time, order, fn)
         self._timers_set = 0
 
@@ -87,7 +99,7 @@ class EventLoop:
         if self.channels:
             self.poll_channels()
         while not self.inbox.empty():
-            self._handle(self.inbox.get_nowait())
+            self._take(self.inbox.get_nowait())
         self._run_timers()
 
     def wait_until(self, ready, deadline: float | None = None) -> bool:
@@ -95,7 +107,7 @@ class EventLoop:
 
         While it waits for a frame of one channel (`waiting_for`, set by the member) it sleeps
         in that channel's recv(); service messages and the alarm ring it awake. Otherwise it
-        sleeps on the inbox."""
+        sleeps on the inbox, until a message or the alarm's bell."""
         idle_called = self._on_idle is None
         idle_at = time.monotonic() + IDLE_FLUSH
         while True:
@@ -117,10 +129,7 @@ class EventLoop:
                 wake_at = min(wake_at, idle_at)
             channel = self.waiting_for
             if channel is None:
-                try:
-                    self._handle(self.inbox.get(timeout=max(0.0, wake_at - now)))
-                except queue.Empty:
-                    pass
+                self._sleep_on_inbox(wake_at)
                 continue
             self._rung = False
             self._sleeping_in = channel
@@ -134,6 +143,29 @@ class EventLoop:
             _deliver(channel, sample)
             if self.inbox.empty() and ready():      # the frame waited for: go on at once
                 return True
+
+    def _sleep_on_inbox(self, wake_at: float) -> None:
+        """Take the next message, or the bell the alarm puts in at wake_at (the module's
+        docstring says why get() has no timeout)."""
+        self._sleeping_on_inbox = True
+        self._alarm.set(wake_at)
+        try:
+            message = self.inbox.get()
+        finally:
+            self._sleeping_on_inbox = False
+            self._alarm.cancel()
+        self._take(message)
+
+    def _take(self, message) -> None:
+        if message is not BELL:        # a bell only woke us (or came late, after a message did)
+            self._handle(message)
+
+    def _alarm_rings(self) -> None:
+        """The wait's deadline: wake the member from whichever sleep it is in."""
+        if self._sleeping_on_inbox:
+            self.inbox.put(BELL)
+        else:
+            self.ring()
 
     def ring(self) -> None:
         """Wake the member if it sleeps in a channel's recv() (at most one bell per sleep,

@@ -178,10 +178,12 @@ class FrameList:
 
 def said_to_itself(member, count: int) -> dict:
     """tag -> message of the first `count` messages a lone member hears (its own, through zenoh)."""
+    from pipeline.transport.event_loop import BELL
     heard = {}
     while len(heard) < count:
         message = member.loop.inbox.get(timeout=30)
-        heard[message[0]] = message
+        if message is not BELL:              # a bell of the member's own waits before
+            heard[message[0]] = message
     return heard
 
 
