@@ -24,14 +24,21 @@ def test_the_api_section_has_its_examples():
 
 
 @pytest.fixture(scope="module")
-def namespace():
-    return {}
+def readme():
+    """The namespace the examples run in, and how many of them have run in it (in order)."""
+    return {"namespace": {}, "ran": 0}
 
 
 @pytest.mark.parametrize("index", range(len(EXAMPLES)))
-def test_each_api_example_runs_as_written(index, namespace, monkeypatch):
+def test_each_api_example_runs_as_written(index, readme, monkeypatch):
+    """Each example runs after those before it, as a reader runs them: in this process, whatever
+    pytest-xdist gave the other workers (the fifth uses the first one's import)."""
     monkeypatch.chdir(ROOT)
-    exec(compile(EXAMPLES[index], f"README.md (library API example {index + 1})", "exec"), namespace)
+    while readme["ran"] <= index:
+        number = readme["ran"] + 1
+        exec(compile(EXAMPLES[number - 1], f"README.md (library API example {number})", "exec"),
+             readme["namespace"])
+        readme["ran"] = number
 
 
 def test_the_block_example_is_the_file_it_names():
