@@ -1,9 +1,9 @@
 """The whole test suite, as the README runs it: `python -m tests.run [pytest options]`.
 
 Most of the suite's time is numba compiling kernels from a cold cache, on one CPU per pytest
-process: those tests run in one pytest-xdist worker per CPU (`-n auto`). The tests marked
-`serial` are live runs paced by the wall clock against the emulated Rehastim2, and a frame that
-starts late because compiles hold every CPU fails them. So they run beside the others, in one
+process: those tests run in pytest-xdist workers, one more than the CPUs (compiling_workers).
+The tests marked `serial` are live runs paced by the wall clock against the emulated Rehastim2,
+and a frame that starts late because compiles hold every CPU fails them. So they run beside the others, in one
 pytest process of their own at the ordinary priority, while the compiling workers run at a lower
 one (nice 10): the scheduler gives the live runs a CPU whenever they need one, the compiles the
 rest. Run one after the other instead, the suite took about 1.4 times as long on a 2-core machine
@@ -36,6 +36,18 @@ def write_project_bytecode() -> None:
         compileall.compile_dir(ROOT / folder, quiet=1)
 
 
+def compiling_workers() -> int:
+    """One worker more than the CPUs this process may run on: some tests wait on the wall clock
+    (live runs, a browser, a cut link, stream resolves) and leave their worker's CPU idle, which
+    the extra worker fills with compiling. On 2 CPUs, from a cold cache, three workers took 326 and
+    309 s against 343 and 336 s for two, interleaved (four: 320 s)."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:                 # not Linux
+        cpus = os.cpu_count() or 1
+    return cpus + 1
+
+
 def pytest_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "pytest", "-q", *args]
 
@@ -46,7 +58,8 @@ def main(options: list[str]) -> int:
         serial = subprocess.Popen(pytest_command("-m", "serial", *options), stdout=serial_output,
                                   stderr=subprocess.STDOUT)
         try:
-            compiling = subprocess.run(pytest_command("-n", "auto", "-m", "not serial", *options),
+            compiling = subprocess.run(pytest_command("-n", str(compiling_workers()), "-m", "not serial",
+                                                      *options),
                                        preexec_fn=lambda: os.nice(COMPILING_NICENESS)).returncode
             serial.wait()
         finally:                       # interrupted: the serial phase stops too

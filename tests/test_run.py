@@ -1,11 +1,12 @@
 """The README's test command, tests/run.py: the tests marked serial run beside the others, in a
-process of their own at the ordinary priority, the others in workers at a lower one."""
+process of their own at the ordinary priority, the others in workers (one more than the CPUs)
+at a lower one."""
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-from tests.run import COMPILING_NICENESS, NO_TESTS_COLLECTED, exit_status
+from tests.run import COMPILING_NICENESS, NO_TESTS_COLLECTED, compiling_workers, exit_status
 
 ROOT = Path(__file__).resolve().parents[1]
 MAX_NICENESS = 19               # Linux: the lowest priority
@@ -38,6 +39,7 @@ def test_serial_at_the_ordinary_priority_beside_the_others():
 def test_compiling_at_a_lower_priority():
     open("compiling-started", "w").close()
     assert os.nice(0) == LOWER
+    assert os.environ["PYTEST_XDIST_WORKER_COUNT"] == os.environ["COMPILING_WORKERS"]
     assert wait_for("serial-started")
 
 
@@ -53,6 +55,7 @@ def run_phases(folder: Path, fail_serial: bool) -> subprocess.CompletedProcess:
     ordinary = os.nice(0)           # this test runs in a compiling worker itself under tests/run.py
     lower = min(ordinary + COMPILING_NICENESS, MAX_NICENESS)
     env = dict(os.environ, ORDINARY_NICENESS=str(ordinary), LOWER_NICENESS=str(lower),
+               COMPILING_WORKERS=str(compiling_workers()),
                FAIL_SERIAL="1" if fail_serial else "0",
                PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "tests.run", "-p", "no:cacheprovider",
