@@ -16,8 +16,9 @@ A block function's own machine code is never run: numba builds it no entry point
 and the kernels link its module. So its library is made for linking only (`linked_only_library`):
 its module is kept, unoptimised, for linking, and numba's O3 passes and machine code are spent on
 its environment's global alone, which numba fills in when it compiles or loads the function.
-Those passes and that machine code were 43% of the block functions' compile (4.5 of 10.5 s for
-the main job's 36, in one process).
+For the main job's 36 functions, compiled in one process, the finalize of their libraries (O3
+and machine code) fell from 4.5 to 2.5 s: what is left is the compiled helpers' and numba's own
+subroutines', which Python may call.
 
 This replaces two methods of numba's CPU code library, an internal API:
 tests/engine/test_block_cache.py checks the kernels are built this way; if a numba release
