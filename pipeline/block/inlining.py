@@ -55,8 +55,10 @@ def _optimize_final_module(self):
     if not is_kernel(self):
         self.module_before_o3 = self._final_module.clone()
     if getattr(self, "linked_only", False):
-        self._final_module = _environments_only(self._final_module)
-        return
+        environments = _environments_only(self._final_module)
+        if environments is not None:
+            self._final_module = environments
+            return
     _numba_optimize_final_module(self)
 
 
@@ -66,10 +68,14 @@ ENV_PREFIX = "_ZN08NumbaEnv"
 
 def _environments_only(module):
     """The module's environment globals alone: what numba's set_env looks up in the machine code
-    (at compile and at cache load), and nothing else to optimise or to generate code for."""
+    (at compile and at cache load), and nothing else to optimise or to generate code for. None
+    if it has none by that name (a numba that names them otherwise): set_env would write to
+    address 0, so the library is then optimised and generated whole, as numba does."""
+    environments = [str(gv) for gv in module.global_variables if gv.name.startswith(ENV_PREFIX)]
+    if not environments:
+        return None
     lines = [f'target triple = "{module.triple}"', f'target datalayout = "{module.data_layout}"']
-    lines += [str(gv) for gv in module.global_variables if gv.name.startswith(ENV_PREFIX)]
-    return codegen.ll.parse_assembly("\n".join(lines))
+    return codegen.ll.parse_assembly("\n".join(lines + environments))
 
 
 def _get_module_for_linking(self):

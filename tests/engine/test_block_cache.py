@@ -15,10 +15,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 PROBE = """
-import json, sys
+import json, os, sys
 import pipeline.block.function_cache as function_cache
+import pipeline.block.inlining as inlining
 if len(sys.argv) > 2:                      # as if a block file had been edited
     function_cache.library_hash = lambda: sys.argv[2]
+if os.environ.get("PROBE_ENV_PREFIX"):     # as if numba named the environments otherwise
+    inlining.ENV_PREFIX = os.environ["PROBE_ENV_PREFIX"]
 from pipeline.validation import load_model
 from pipeline.runtime import Session
 import pipeline.compiler.parallel as parallel
@@ -46,8 +49,9 @@ for node in session.nodes.values():
                 wrappers[f"{cls.type}.{name}"] = [fn.name for fn in library._final_module.functions
                                                   if fn.name.startswith(("_ZN7cpython", "cfunc."))]
 kernels = [result.library for node in session.nodes.values() for result in node.kernel.function.overloads.values()]
+outputs = {name: [float(x) for x in values] for name, values in session.run(50).signals.items()}
 print(json.dumps({"kernel_cached": session.startup["cached"], "functions": functions, "linking": linking,
-                  "wrappers": wrappers,
+                  "wrappers": wrappers, "outputs": outputs,
                   "kernel_copies": [hasattr(library, "module_before_o3") for library in kernels]}))
 """
 
@@ -60,8 +64,8 @@ def graph(order: list[str]) -> dict:
             "wires": [" -> ".join(["ref"] + order)]}
 
 
-def probe(model: dict, cache_dir: Path, *extra) -> dict:
-    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache_dir))
+def probe(model: dict, cache_dir: Path, *extra, env_prefix: str = "") -> dict:
+    env = dict(os.environ, REHABFLOW_CACHE_DIR=str(cache_dir), PROBE_ENV_PREFIX=env_prefix)
     out = subprocess.run([sys.executable, "-c", PROBE, json.dumps(model), *extra], cwd=ROOT, env=env,
                          capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -100,6 +104,18 @@ def test_kernels_link_block_functions_as_they_were_before_numbas_o3_passes(tmp_p
     cached = probe(graph(["d", "g"]), tmp_path)           # the functions now come from the cache
     assert all(hits >= 1 for hits, _ in cached["functions"].values())
     assert not any(seen["linked"] for seen in cached["linking"].values()), cached["linking"]
+
+
+def test_without_environments_to_keep_a_block_function_is_compiled_whole_as_numba_does(tmp_path):
+    """The linking-only library keeps the environment globals numba's set_env writes to; if a
+    numba release named them otherwise, it would write to address 0. Then the function's module
+    is optimised and generated whole instead, and the kernel computes the same samples."""
+    linked_only = probe(graph(["g", "d"]), tmp_path / "linked-only")
+    whole = probe(graph(["g", "d"]), tmp_path / "whole", env_prefix="_ZN_no_such_environment")
+    assert all(seen["own"] == [] for seen in linked_only["linking"].values()), linked_only["linking"]
+    assert all(seen["own"] for seen in whole["linking"].values()), whole["linking"]
+    assert not any(seen["linked"] for seen in whole["linking"].values())   # still linked before O3
+    assert whole["outputs"] and whole["outputs"] == linked_only["outputs"]
 
 
 def test_block_functions_are_compiled_for_kernels_only(tmp_path):
