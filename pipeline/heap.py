@@ -27,19 +27,28 @@ from contextlib import contextmanager
 
 _frozen_runs = 0                 # the runs of this process inside frozen_heap now
 _frozen_lock = threading.Lock()
+_pauses = 0                      # the compiles of this process inside collector_paused now
+_collector_was_enabled = False   # as the first of them found it
+_pause_lock = threading.Lock()
 
 
 @contextmanager
 def collector_paused():
     """No cyclic garbage collection inside (numba compiling; see above), then as it was before:
     still paused if it was (by the caller, or by another thread compiling meanwhile)."""
-    enabled = gc.isenabled()
-    gc.disable()
+    global _pauses, _collector_was_enabled
+    with _pause_lock:
+        if _pauses == 0:
+            _collector_was_enabled = gc.isenabled()
+            gc.disable()
+        _pauses += 1
     try:
         yield
     finally:
-        if enabled:
-            gc.enable()
+        with _pause_lock:
+            _pauses -= 1
+            if _pauses == 0 and _collector_was_enabled:
+                gc.enable()
 
 
 @contextmanager

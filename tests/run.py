@@ -21,6 +21,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from pipeline.cpus import usable_cpus
+
 #: how much lower than the live runs' the compiling workers' priority is (nice increment)
 COMPILING_NICENESS = 10
 NO_TESTS_COLLECTED = 5         # pytest's exit status when an option selected none of a phase's tests
@@ -41,11 +43,7 @@ def compiling_workers() -> int:
     (live runs, a browser, a cut link, stream resolves) and leave their worker's CPU idle, which
     the extra worker fills with compiling. On 2 CPUs, from a cold cache, three workers took 326 and
     309 s against 343 and 336 s for two, interleaved (four: 320 s)."""
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:                 # not Linux
-        cpus = os.cpu_count() or 1
-    return cpus + 1
+    return usable_cpus() + 1
 
 
 def pytest_command(*args: str) -> list[str]:

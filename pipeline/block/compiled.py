@@ -59,7 +59,7 @@ SPECIAL_ARGS = ("k", "stop")
 NUMBA_OPTIONS = {"error_model": "numpy", "nogil": True}
 
 
-class _KernelOnlyCompiler(Compiler):
+class _LinkedOnlyCompiler(Compiler):
     """numba's compiler, the library it fills made for linking only (inlining.py): a block
     function is only ever linked into kernels, so nothing would run its own machine code."""
 
@@ -78,7 +78,7 @@ class Compiled:
         self.python = getattr(fn, "py_func", fn)
         self.args = tuple(inspect.signature(self.python).parameters)
         self.dispatcher = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True,
-                               pipeline_class=_KernelOnlyCompiler, **NUMBA_OPTIONS)(self.python)
+                               pipeline_class=_LinkedOnlyCompiler, **NUMBA_OPTIONS)(self.python)
         self.name = self.python.__name__
         self._can_raise: bool | None = None
 

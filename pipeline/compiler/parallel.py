@@ -27,6 +27,7 @@ from numba.core import types
 
 from ..block.compiled import code_size
 from ..block.function_cache import in_cache, use_library_cache
+from ..cpus import usable_cpus
 from ..heap import collector_paused
 from ..paths import cache_dir
 from ..registry import load_library
@@ -46,11 +47,7 @@ TASKS = ".tasks"
 def helpers_available(sharing: int = 1) -> int:
     """The helper processes a compile may use: one per CPU this process may run on, but its own;
     `sharing` processes that compile at the same time (a session's nodes) share the CPUs."""
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:
-        cpus = os.cpu_count() or 1
-    return max(cpus // max(sharing, 1) - 1, 0)
+    return max(usable_cpus() // max(sharing, 1) - 1, 0)
 
 
 def call_signatures(plan) -> dict[tuple, set]:

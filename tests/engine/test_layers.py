@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # module prefixes per layer, lowest first; a module belongs to the layer of its longest prefix
 LAYERS = [
     ["pipeline.errors", "pipeline.frames", "pipeline.changes", "pipeline.paths", "pipeline.signals",
-     "pipeline.loopback", "pipeline.heap"],
+     "pipeline.loopback", "pipeline.heap", "pipeline.cpus"],
     ["pipeline.recording.format", "pipeline.recording.chunks", "pipeline.recording.reader",
      "pipeline.recording.diff", "pipeline.recording.export", "pipeline.recording.repair",
      "pipeline.recording"],                       # reading recordings: numpy and mcap only
